@@ -1,0 +1,4 @@
+//! `ejecta invert`: the observation file, derived quantities, and the surrogate as a forward model.
+
+pub mod derived;
+pub mod obsfile;

@@ -1,0 +1,164 @@
+//! Pair terms of the hydrodynamic equations as pure functions (`physics.md` §1).
+//!
+//! The loops in `derivatives.rs` call these; keeping the physics apart lets later models (stress,
+//! artificial stress, porosity) add their own pair terms without touching the loops. Notation:
+//! `x_ij = x_i − x_j`, `v_ij = v_i − v_j`, `∇_i W_ij` evaluated with `h̄ = (h_i + h_j)/2`.
+
+/// Monaghan (1992) viscosity coefficients of one material.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ViscosityParams {
+    /// Linear (bulk) coefficient α.
+    #[serde(default = "default_alpha")]
+    pub alpha: f64,
+    /// Quadratic (von Neumann–Richtmyer) coefficient β.
+    #[serde(default = "default_beta")]
+    pub beta: f64,
+    /// Multiply Π_ij by the mean Balsara (1995) shear limiter of i and j.
+    #[serde(default)]
+    pub balsara: bool,
+}
+
+fn default_alpha() -> f64 {
+    1.0
+}
+fn default_beta() -> f64 {
+    2.0
+}
+
+impl Default for ViscosityParams {
+    fn default() -> Self {
+        Self {
+            alpha: default_alpha(),
+            beta: default_beta(),
+            balsara: false,
+        }
+    }
+}
+
+/// Softening η² of μ_ij (physics.md §1.2), keeps μ finite for nearly coincident particles.
+pub const ETA2: f64 = 0.01;
+
+/// Dot product of two 3-vectors.
+#[inline]
+pub fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// Kernel gradient ∇_i W_ij = (∂W/∂r) x_ij / r; zero for coincident particles.
+#[inline]
+pub fn kernel_gradient(dw_dr: f64, x_ij: [f64; 3], r: f64) -> [f64; 3] {
+    if r > 0.0 {
+        let s = dw_dr / r;
+        [s * x_ij[0], s * x_ij[1], s * x_ij[2]]
+    } else {
+        [0.0; 3]
+    }
+}
+
+/// μ_ij = h̄ v_ij·x_ij/(r² + η²h̄²) for approaching pairs, 0 otherwise (≤ 0).
+#[inline]
+pub fn mu(h_bar: f64, vx: f64, r2: f64) -> f64 {
+    if vx < 0.0 {
+        h_bar * vx / (r2 + ETA2 * h_bar * h_bar)
+    } else {
+        0.0
+    }
+}
+
+/// Monaghan artificial viscosity Π_ij = (−α c̄ μ + β μ²)/ρ̄ (zero unless μ < 0).
+#[inline]
+pub fn viscosity_pi(alpha: f64, beta: f64, c_bar: f64, rho_bar: f64, mu_ij: f64) -> f64 {
+    if mu_ij < 0.0 {
+        (-alpha * c_bar * mu_ij + beta * mu_ij * mu_ij) / rho_bar
+    } else {
+        0.0
+    }
+}
+
+/// Continuity pair term: contribution m_j v_ij·∇_iW_ij to dρ_i/dt.
+#[inline]
+pub fn continuity(m_j: f64, v_ij: [f64; 3], grad_w: [f64; 3]) -> f64 {
+    m_j * dot(v_ij, grad_w)
+}
+
+/// Momentum pair term: contribution −m_j (P_i/ρ_i² + P_j/ρ_j² + Π_ij) ∇_iW_ij to dv_i/dt.
+///
+/// `p_over_rho2_sum` is `P_i/ρ_i² + P_j/ρ_j²`, computed once per pair so that the term is
+/// exactly antisymmetric under i ↔ j (IEEE addition is commutative).
+#[inline]
+pub fn momentum(m_j: f64, p_over_rho2_sum: f64, pi_ij: f64, grad_w: [f64; 3]) -> [f64; 3] {
+    let s = -m_j * (p_over_rho2_sum + pi_ij);
+    [s * grad_w[0], s * grad_w[1], s * grad_w[2]]
+}
+
+/// Energy pair term (Benz–Asphaug form): m_j (P_i/ρ_i² + ½Π_ij) v_ij·∇_iW_ij.
+///
+/// With the momentum term above, the pair sum conserves total energy exactly in the
+/// continuous-time limit, and for inviscid flow du_i = (P_i/ρ_i²) dρ_i as thermodynamics asks.
+#[inline]
+pub fn energy(m_j: f64, p_i_over_rho2: f64, pi_ij: f64, v_ij: [f64; 3], grad_w: [f64; 3]) -> f64 {
+    m_j * (p_i_over_rho2 + 0.5 * pi_ij) * dot(v_ij, grad_w)
+}
+
+/// Balsara (1995) limiter f = |∇·v|/(|∇·v| + |∇×v| + 10⁻⁴ c/h): ≈ 1 in shocks, ≈ 0 in shear.
+#[inline]
+pub fn balsara_factor(div_v: f64, curl_v_norm: f64, c: f64, h: f64) -> f64 {
+    let d = div_v.abs();
+    let denom = d + curl_v_norm + 1e-4 * c / h;
+    if denom > 0.0 { d / denom } else { 1.0 }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn viscosity_acts_only_on_approach_and_has_known_value() {
+        // Approaching pair: v_ij·x_ij = −2, r² = 1, h̄ = 0.5 → μ = 0.5·(−2)/(1 + 0.0025) .
+        let m = mu(0.5, -2.0, 1.0);
+        assert!((m - (-1.0 / 1.0025)).abs() < 1e-15);
+        let pi = viscosity_pi(1.0, 2.0, 3.0, 2.0, m);
+        assert!((pi - (3.0 * (1.0 / 1.0025) + 2.0 / 1.0025f64.powi(2)) / 2.0).abs() < 1e-14);
+        assert_eq!(mu(0.5, 2.0, 1.0), 0.0);
+        assert_eq!(viscosity_pi(1.0, 2.0, 3.0, 2.0, 0.0), 0.0);
+    }
+
+    #[test]
+    fn pair_momentum_is_exactly_antisymmetric() {
+        let (pi, pj) = (1.3 / 0.7f64.powi(2), 0.2 / 1.1f64.powi(2));
+        let g = [0.3, -0.1, 0.25];
+        let gneg = [-0.3, 0.1, -0.25];
+        let (mi, mj) = (0.9, 1.7);
+        let fij = momentum(mj, pi + pj, 0.4, g);
+        let fji = momentum(mi, pj + pi, 0.4, gneg);
+        for a in 0..3 {
+            assert_eq!(mi * fij[a], -(mj * fji[a]));
+        }
+    }
+
+    #[test]
+    fn pair_energy_balances_pair_work() {
+        // m_i du_i + m_j du_j + m_i v_i·dv_i + m_j v_j·dv_j = 0 for one isolated pair.
+        let (mi, mj) = (0.9, 1.7);
+        let (vi, vj) = ([0.3, 0.1, -0.2], [-0.5, 0.4, 0.1]);
+        let (pri, prj) = (1.1, 0.3);
+        let g = [0.2, -0.4, 0.7];
+        let gneg = [-0.2, 0.4, -0.7];
+        let vij = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
+        let vji = [-vij[0], -vij[1], -vij[2]];
+        let pi = 0.25;
+        let ai = momentum(mj, pri + prj, pi, g);
+        let aj = momentum(mi, prj + pri, pi, gneg);
+        let ei = energy(mj, pri, pi, vij, g);
+        let ej = energy(mi, prj, pi, vji, gneg);
+        let total = mi * dot(vi, ai) + mj * dot(vj, aj) + mi * ei + mj * ej;
+        assert!(total.abs() < 1e-15, "{total}");
+    }
+
+    #[test]
+    fn balsara_limits() {
+        assert!((balsara_factor(-5.0, 0.0, 1.0, 0.1) - 1.0).abs() < 1e-4);
+        assert!(balsara_factor(0.0, 5.0, 1.0, 0.1) < 1e-12);
+    }
+}

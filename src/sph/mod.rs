@@ -1,0 +1,5 @@
+//! Smoothed-particle hydrodynamics solver.
+
+pub mod eos;
+pub mod gravity;
+pub mod material;

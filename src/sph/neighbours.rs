@@ -1,0 +1,312 @@
+//! Neighbour search with a uniform cell list, parallel over particles.
+//!
+//! j is a neighbour of i when `r_ij < h_i + h_j`, i.e. inside the support `2h̄` of the
+//! symmetrised kernel `W(r, h̄)`. The criterion is symmetric, so every pair force has its
+//! partner and momentum is conserved. Each list is in a fixed order (cells in lexicographic
+//! order, particles by index within a cell) that does not depend on the thread count, which
+//! makes every per-particle sum deterministic.
+
+use rayon::prelude::*;
+
+/// Neighbour lists in compressed-row form.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct NeighbourList {
+    offsets: Vec<usize>,
+    indices: Vec<u32>,
+}
+
+/// Why a neighbour search failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum NeighbourError {
+    /// A particle has a non-finite position or a non-positive/non-finite smoothing length.
+    #[error("particle {particle}: non-finite position or invalid smoothing length h = {h}")]
+    InvalidParticle {
+        /// Index of the offending particle.
+        particle: usize,
+        /// Its smoothing length.
+        h: f64,
+    },
+    /// A particle has more neighbours than the configured cap (never truncated silently).
+    #[error(
+        "particle {particle} has {count} neighbours, more than max_neighbours = {max}; \
+         raise [sph] max_neighbours or lower target_neighbours / the h bounds"
+    )]
+    Overflow {
+        /// Index of the first offending particle.
+        particle: usize,
+        /// Its neighbour count.
+        count: usize,
+        /// The cap.
+        max: usize,
+    },
+}
+
+impl NeighbourList {
+    /// Neighbours of particle `i` (never includes `i`).
+    #[inline]
+    pub fn of(&self, i: usize) -> &[u32] {
+        &self.indices[self.offsets[i]..self.offsets[i + 1]]
+    }
+
+    /// Number of particles the lists were built for.
+    pub fn len(&self) -> usize {
+        self.offsets.len().saturating_sub(1)
+    }
+
+    /// True when built for zero particles.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Total number of (ordered) neighbour entries, i.e. pair interactions per sweep.
+    pub fn total(&self) -> usize {
+        self.indices.len()
+    }
+}
+
+/// Particles per parallel work item: large enough to amortise the per-chunk vectors.
+const CHUNK: usize = 256;
+
+/// Builds neighbour lists for `position_m` with smoothing lengths `h_m` in `dimension` (1–3)
+/// active coordinates; fails naming the first particle with more than `max_neighbours`.
+pub fn find_neighbours(
+    position_m: &[[f64; 3]],
+    h_m: &[f64],
+    dimension: usize,
+    max_neighbours: usize,
+) -> Result<NeighbourList, NeighbourError> {
+    let n = position_m.len();
+    if n == 0 {
+        return Ok(NeighbourList {
+            offsets: vec![0],
+            indices: Vec::new(),
+        });
+    }
+    let dim = dimension.clamp(1, 3);
+    let mut lo = [0.0f64; 3];
+    let mut hi = [0.0f64; 3];
+    let mut h_max = 0.0f64;
+    for (i, (x, &h)) in position_m.iter().zip(h_m).enumerate() {
+        if !(h.is_finite() && h > 0.0) || x.iter().any(|v| !v.is_finite()) {
+            return Err(NeighbourError::InvalidParticle { particle: i, h });
+        }
+        for a in 0..dim {
+            if i == 0 || x[a] < lo[a] {
+                lo[a] = x[a];
+            }
+            if i == 0 || x[a] > hi[a] {
+                hi[a] = x[a];
+            }
+        }
+        h_max = h_max.max(h);
+    }
+    // Cell edge ≥ 2 h_max guarantees all neighbours lie in the 3^d adjacent cells. Grow it when
+    // the box is sparse (e.g. far-flung ejecta) so the grid never dwarfs the particle count.
+    let mut cell = 2.0 * h_max;
+    let max_cells = (8 * n).max(64) as f64;
+    let mut dims = [1usize; 3];
+    loop {
+        let mut total = 1.0f64;
+        for a in 0..dim {
+            let c = ((hi[a] - lo[a]) / cell).floor() + 1.0;
+            total *= c;
+        }
+        if total <= max_cells {
+            for (a, d) in dims.iter_mut().enumerate().take(dim) {
+                *d = (((hi[a] - lo[a]) / cell).floor() as usize) + 1;
+            }
+            break;
+        }
+        cell *= 1.5;
+    }
+    let inv = 1.0 / cell;
+    let cell_of = |x: &[f64; 3]| -> [usize; 3] {
+        let mut c = [0usize; 3];
+        for a in 0..dim {
+            c[a] = (((x[a] - lo[a]) * inv) as usize).min(dims[a] - 1);
+        }
+        c
+    };
+    let flat = |c: [usize; 3]| (c[2] * dims[1] + c[1]) * dims[0] + c[0];
+    let n_cells = dims[0] * dims[1] * dims[2];
+
+    // Counting sort of particle indices by cell (stable: ascending index within a cell).
+    let particle_cell: Vec<usize> = position_m.iter().map(|x| flat(cell_of(x))).collect();
+    let mut start = vec![0usize; n_cells + 1];
+    for &c in &particle_cell {
+        start[c + 1] += 1;
+    }
+    for c in 0..n_cells {
+        start[c + 1] += start[c];
+    }
+    let mut fill = start.clone();
+    let mut sorted = vec![0u32; n];
+    for (i, &c) in particle_cell.iter().enumerate() {
+        sorted[fill[c]] = i as u32;
+        fill[c] += 1;
+    }
+
+    let chunks: Vec<Result<(Vec<u32>, Vec<u32>), NeighbourError>> = (0..n)
+        .into_par_iter()
+        .step_by(CHUNK)
+        .map(|first| {
+            let last = (first + CHUNK).min(n);
+            let mut counts = Vec::with_capacity(last - first);
+            let mut idx = Vec::with_capacity((last - first) * 64);
+            for i in first..last {
+                let xi = position_m[i];
+                let hi_ = h_m[i];
+                let ci = cell_of(&xi);
+                let before = idx.len();
+                let range = |a: usize| {
+                    if a < dim {
+                        (ci[a].saturating_sub(1), (ci[a] + 1).min(dims[a] - 1))
+                    } else {
+                        (0, 0)
+                    }
+                };
+                let (z0, z1) = range(2);
+                let (y0, y1) = range(1);
+                let (x0, x1) = range(0);
+                for cz in z0..=z1 {
+                    for cy in y0..=y1 {
+                        let row = (cz * dims[1] + cy) * dims[0];
+                        for &j in &sorted[start[row + x0]..start[row + x1 + 1]] {
+                            let j_ = j as usize;
+                            if j_ == i {
+                                continue;
+                            }
+                            let xj = position_m[j_];
+                            let dx = xi[0] - xj[0];
+                            let dy = xi[1] - xj[1];
+                            let dz = xi[2] - xj[2];
+                            let r2 = dx * dx + dy * dy + dz * dz;
+                            let s = hi_ + h_m[j_];
+                            if r2 < s * s {
+                                idx.push(j);
+                            }
+                        }
+                    }
+                }
+                let count = idx.len() - before;
+                if count > max_neighbours {
+                    return Err(NeighbourError::Overflow {
+                        particle: i,
+                        count,
+                        max: max_neighbours,
+                    });
+                }
+                counts.push(count as u32);
+            }
+            Ok((counts, idx))
+        })
+        .collect();
+
+    let mut offsets = Vec::with_capacity(n + 1);
+    offsets.push(0usize);
+    let mut total = 0usize;
+    let mut parts = Vec::with_capacity(chunks.len());
+    for chunk in chunks {
+        let (counts, idx) = chunk?;
+        for c in counts {
+            total += c as usize;
+            offsets.push(total);
+        }
+        parts.push(idx);
+    }
+    let mut indices = Vec::with_capacity(total);
+    for p in parts {
+        indices.extend_from_slice(&p);
+    }
+    Ok(NeighbourList { offsets, indices })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng, rngs::StdRng};
+
+    fn brute_force(x: &[[f64; 3]], h: &[f64]) -> Vec<Vec<u32>> {
+        (0..x.len())
+            .map(|i| {
+                let mut v: Vec<u32> = (0..x.len())
+                    .filter(|&j| {
+                        let r2: f64 = (0..3).map(|a| (x[i][a] - x[j][a]).powi(2)).sum();
+                        j != i && r2 < (h[i] + h[j]).powi(2)
+                    })
+                    .map(|j| j as u32)
+                    .collect();
+                v.sort_unstable();
+                v
+            })
+            .collect()
+    }
+
+    #[test]
+    fn matches_brute_force_with_variable_h_in_1d_2d_3d() {
+        let mut rng = StdRng::seed_from_u64(7);
+        for dim in 1..=3 {
+            let n = 1500;
+            let x: Vec<[f64; 3]> = (0..n)
+                .map(|_| {
+                    let mut p = [0.0; 3];
+                    for c in p.iter_mut().take(dim) {
+                        *c = rng.random_range(-1.0..1.0);
+                    }
+                    p
+                })
+                .collect();
+            let h: Vec<f64> = (0..n).map(|_| rng.random_range(0.01..0.12)).collect();
+            let list = find_neighbours(&x, &h, dim, 10_000).unwrap();
+            let reference = brute_force(&x, &h);
+            let mut pairs = 0;
+            for (i, r) in reference.iter().enumerate() {
+                let mut got = list.of(i).to_vec();
+                got.sort_unstable();
+                assert_eq!(&got, r, "{dim}D particle {i}");
+                pairs += r.len();
+            }
+            assert_eq!(list.total(), pairs);
+            assert!(pairs > 10 * n, "{dim}D test must exercise real neighbours");
+        }
+    }
+
+    #[test]
+    fn sparse_outliers_and_overflow_are_handled() {
+        // One particle very far away: the grid must coarsen instead of allocating ~1e15 cells.
+        let mut x: Vec<[f64; 3]> = (0..100).map(|i| [i as f64 * 0.01, 0.0, 0.0]).collect();
+        x.push([1e6, 1e6, 1e6]);
+        let h = vec![0.0125; x.len()];
+        let list = find_neighbours(&x, &h, 3, 64).unwrap();
+        assert_eq!(list.of(100).len(), 0);
+        assert_eq!(list.of(50), &[48, 49, 51, 52]);
+        let err = find_neighbours(&x, &h, 3, 3).unwrap_err();
+        assert_eq!(
+            err,
+            NeighbourError::Overflow {
+                particle: 2,
+                count: 4,
+                max: 3
+            }
+        );
+        x[7][1] = f64::NAN;
+        assert!(matches!(
+            find_neighbours(&x, &h, 3, 64),
+            Err(NeighbourError::InvalidParticle { particle: 7, .. })
+        ));
+    }
+
+    #[test]
+    fn order_is_independent_of_thread_count() {
+        let mut rng = StdRng::seed_from_u64(3);
+        let x: Vec<[f64; 3]> = (0..3000)
+            .map(|_| [rng.random(), rng.random(), rng.random()])
+            .collect();
+        let h = vec![0.05; x.len()];
+        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        let a = one.install(|| find_neighbours(&x, &h, 3, 512).unwrap());
+        let b = two.install(|| find_neighbours(&x, &h, 3, 512).unwrap());
+        assert_eq!(a, b);
+    }
+}

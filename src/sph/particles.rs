@@ -1,0 +1,153 @@
+//! Particle state as a structure of arrays.
+//!
+//! The hydrodynamic fields are always present. Models that need more per-particle state (damage,
+//! distension, stress, …) register named [`ModelField`]s, which are carried through snapshots and
+//! checkpoints without the core having to know what they mean.
+
+/// A named per-particle scalar owned by a physics model (written as an extra snapshot column).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModelField {
+    /// Column name in snapshots (`damage`, `distension`, …).
+    pub name: String,
+    /// One value per particle.
+    pub values: Vec<f64>,
+}
+
+/// Particle state. Every vector has one entry per particle; positions and velocities are
+/// always 3-vectors (unused components stay zero in 1D/2D runs).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Particles {
+    /// Position, m.
+    pub position_m: Vec<[f64; 3]>,
+    /// Velocity, m/s.
+    pub velocity_ms: Vec<[f64; 3]>,
+    /// Mass, kg.
+    pub mass_kg: Vec<f64>,
+    /// Density, kg/m³.
+    pub density_kgm3: Vec<f64>,
+    /// Specific internal energy, J/kg.
+    pub internal_energy_jkg: Vec<f64>,
+    /// Smoothing length h (support 2h), m.
+    pub smoothing_length_m: Vec<f64>,
+    /// Index into the run's material table.
+    pub material: Vec<u16>,
+    /// Pressure from the EOS at the last derivative evaluation, Pa (diagnostic, not state).
+    pub pressure_pa: Vec<f64>,
+    /// Sound speed from the EOS at the last derivative evaluation, m/s (diagnostic, not state).
+    pub sound_speed_ms: Vec<f64>,
+    /// Extra per-particle fields of optional models.
+    pub model_fields: Vec<ModelField>,
+}
+
+impl Particles {
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.mass_kg.len()
+    }
+
+    /// True when there are no particles.
+    pub fn is_empty(&self) -> bool {
+        self.mass_kg.is_empty()
+    }
+
+    /// Appends one particle with zero pressure/sound speed and zero model fields.
+    #[allow(clippy::too_many_arguments)]
+    pub fn push(
+        &mut self,
+        position_m: [f64; 3],
+        velocity_ms: [f64; 3],
+        mass_kg: f64,
+        density_kgm3: f64,
+        internal_energy_jkg: f64,
+        smoothing_length_m: f64,
+        material: u16,
+    ) {
+        self.position_m.push(position_m);
+        self.velocity_ms.push(velocity_ms);
+        self.mass_kg.push(mass_kg);
+        self.density_kgm3.push(density_kgm3);
+        self.internal_energy_jkg.push(internal_energy_jkg);
+        self.smoothing_length_m.push(smoothing_length_m);
+        self.material.push(material);
+        self.pressure_pa.push(0.0);
+        self.sound_speed_ms.push(0.0);
+        for f in &mut self.model_fields {
+            f.values.push(0.0);
+        }
+    }
+
+    /// Appends all particles of `other` (model fields are matched by name; missing ones are zero).
+    pub fn extend(&mut self, other: &Particles) {
+        let n_before = self.len();
+        self.position_m.extend_from_slice(&other.position_m);
+        self.velocity_ms.extend_from_slice(&other.velocity_ms);
+        self.mass_kg.extend_from_slice(&other.mass_kg);
+        self.density_kgm3.extend_from_slice(&other.density_kgm3);
+        self.internal_energy_jkg
+            .extend_from_slice(&other.internal_energy_jkg);
+        self.smoothing_length_m
+            .extend_from_slice(&other.smoothing_length_m);
+        self.material.extend_from_slice(&other.material);
+        self.pressure_pa.extend_from_slice(&other.pressure_pa);
+        self.sound_speed_ms.extend_from_slice(&other.sound_speed_ms);
+        for f in &other.model_fields {
+            let dst = self.field_mut_or_insert(&f.name, n_before);
+            dst.truncate(n_before);
+            dst.extend_from_slice(&f.values);
+        }
+        let n = self.len();
+        for f in &mut self.model_fields {
+            f.values.resize(n, 0.0);
+        }
+    }
+
+    /// The values of model field `name`, if registered.
+    pub fn field(&self, name: &str) -> Option<&[f64]> {
+        self.model_fields
+            .iter()
+            .find(|f| f.name == name)
+            .map(|f| f.values.as_slice())
+    }
+
+    /// Registers (zero-filled) or returns model field `name`, sized to `len` entries.
+    fn field_mut_or_insert(&mut self, name: &str, len: usize) -> &mut Vec<f64> {
+        let idx = match self.model_fields.iter().position(|f| f.name == name) {
+            Some(i) => i,
+            None => {
+                self.model_fields.push(ModelField {
+                    name: name.to_string(),
+                    values: vec![0.0; len],
+                });
+                self.model_fields.len() - 1
+            }
+        };
+        &mut self.model_fields[idx].values
+    }
+
+    /// Registers model field `name` (zero-filled) if absent and returns its values.
+    pub fn field_mut(&mut self, name: &str) -> &mut Vec<f64> {
+        let n = self.len();
+        self.field_mut_or_insert(name, n)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn extend_matches_model_fields_by_name() {
+        let mut a = Particles::default();
+        a.push([0.0; 3], [0.0; 3], 1.0, 1.0, 1.0, 0.1, 0);
+        a.field_mut("damage")[0] = 0.5;
+        let mut b = Particles::default();
+        b.push([1.0; 3], [0.0; 3], 2.0, 1.0, 1.0, 0.1, 1);
+        b.push([2.0; 3], [0.0; 3], 2.0, 1.0, 1.0, 0.1, 1);
+        b.field_mut("distension").fill(1.5);
+        a.extend(&b);
+        assert_eq!(a.len(), 3);
+        assert_eq!(a.field("damage"), Some(&[0.5, 0.0, 0.0][..]));
+        assert_eq!(a.field("distension"), Some(&[0.0, 1.5, 1.5][..]));
+        assert_eq!(a.material, vec![0, 1, 1]);
+    }
+}
