@@ -6,5 +6,6 @@
 
 pub mod cli;
 pub mod invert;
+pub mod plot;
 pub mod provenance;
 pub mod sph;

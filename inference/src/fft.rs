@@ -1,47 +1,62 @@
-//! Minimal radix-2 FFT for autocovariances (the only spectral need of the diagnostics); avoids a
-//! dependency for ~50 lines.
+//! Minimal radix-2 FFT for autocorrelations (the only spectral need of the diagnostics); avoids a
+//! dependency for ~100 lines.
 
-/// In-place iterative radix-2 Cooley–Tukey FFT; `re.len()` must be a power of two. The inverse is
-/// unnormalised (caller divides by n).
-fn fft_in_place(re: &mut [f64], im: &mut [f64], inverse: bool) {
-    let n = re.len();
-    debug_assert!(n.is_power_of_two() && im.len() == n);
-    // Bit-reversal permutation.
-    let mut j = 0usize;
-    for i in 1..n {
-        let mut bit = n >> 1;
-        while j & bit != 0 {
-            j ^= bit;
-            bit >>= 1;
-        }
-        j |= bit;
-        if i < j {
-            re.swap(i, j);
-            im.swap(i, j);
-        }
+/// A radix-2 Cooley–Tukey plan: precomputed twiddles for one power-of-two length.
+struct Fft {
+    n: usize,
+    cos: Vec<f64>,
+    sin: Vec<f64>,
+}
+
+impl Fft {
+    fn new(n: usize) -> Self {
+        debug_assert!(n.is_power_of_two());
+        let (cos, sin) = (0..n / 2)
+            .map(|k| {
+                let a = -2.0 * std::f64::consts::PI * k as f64 / n as f64;
+                (a.cos(), a.sin())
+            })
+            .unzip();
+        Fft { n, cos, sin }
     }
-    let sign = if inverse { 1.0 } else { -1.0 };
-    let mut len = 2;
-    while len <= n {
-        let ang = sign * 2.0 * std::f64::consts::PI / len as f64;
-        let (w_im, w_re) = ang.sin_cos();
-        for start in (0..n).step_by(len) {
-            let (mut c_re, mut c_im) = (1.0, 0.0);
-            for k in 0..len / 2 {
-                let a = start + k;
-                let b = a + len / 2;
-                let t_re = re[b] * c_re - im[b] * c_im;
-                let t_im = re[b] * c_im + im[b] * c_re;
-                re[b] = re[a] - t_re;
-                im[b] = im[a] - t_im;
-                re[a] += t_re;
-                im[a] += t_im;
-                let next = c_re * w_re - c_im * w_im;
-                c_im = c_re * w_im + c_im * w_re;
-                c_re = next;
+
+    /// In-place transform; the inverse is unnormalised (caller divides by n).
+    fn transform(&self, re: &mut [f64], im: &mut [f64], inverse: bool) {
+        let n = self.n;
+        debug_assert!(re.len() == n && im.len() == n);
+        let mut j = 0usize;
+        for i in 1..n {
+            let mut bit = n >> 1;
+            while j & bit != 0 {
+                j ^= bit;
+                bit >>= 1;
+            }
+            j |= bit;
+            if i < j {
+                re.swap(i, j);
+                im.swap(i, j);
             }
         }
-        len <<= 1;
+        let sign = if inverse { -1.0 } else { 1.0 };
+        let mut len = 2;
+        while len <= n {
+            let half = len / 2;
+            let stride = n / len;
+            for start in (0..n).step_by(len) {
+                for k in 0..half {
+                    let (c, s) = (self.cos[k * stride], sign * self.sin[k * stride]);
+                    let a = start + k;
+                    let b = a + half;
+                    let t_re = re[b] * c - im[b] * s;
+                    let t_im = re[b] * s + im[b] * c;
+                    re[b] = re[a] - t_re;
+                    im[b] = im[a] - t_im;
+                    re[a] += t_re;
+                    im[a] += t_im;
+                }
+            }
+            len <<= 1;
+        }
     }
 }
 
@@ -53,37 +68,140 @@ pub(crate) fn autocovariance(x: &[f64]) -> Vec<f64> {
     }
     let mean = x.iter().sum::<f64>() / n as f64;
     let m = (2 * n).next_power_of_two();
+    let plan = Fft::new(m);
     let mut re = vec![0.0; m];
     let mut im = vec![0.0; m];
     for (r, &v) in re.iter_mut().zip(x) {
         *r = v - mean;
     }
-    fft_in_place(&mut re, &mut im, false);
+    plan.transform(&mut re, &mut im, false);
     for (r, i) in re.iter_mut().zip(im.iter_mut()) {
         *r = *r * *r + *i * *i;
         *i = 0.0;
     }
-    fft_in_place(&mut re, &mut im, true);
+    plan.transform(&mut re, &mut im, true);
     re.truncate(n);
     let scale = 1.0 / (m as f64 * n as f64);
     re.iter_mut().for_each(|v| *v *= scale);
     re
 }
 
+/// The autocorrelation function averaged over series, each normalised to 1 at lag 0 (emcee's
+/// `integrated_time` recipe), for lags `0..n` where `n` is the shortest series' length. Constant
+/// series are skipped; returns `None` if all are constant.
+///
+/// Cost: two real series share one complex FFT, and the normalised power spectra are summed before a
+/// single inverse transform (the ACF is linear in the spectrum).
+pub(crate) fn mean_normalised_acf(series: &[&[f64]]) -> Option<Vec<f64>> {
+    let n = series.iter().map(|s| s.len()).min()?;
+    if n == 0 {
+        return None;
+    }
+    let m = (2 * n).next_power_of_two();
+    let plan = Fft::new(m);
+    let mut power = vec![0.0; m];
+    let mut re = vec![0.0; m];
+    let mut im = vec![0.0; m];
+    let mut used = 0usize;
+    let centred = |s: &[f64], out: &mut [f64]| -> f64 {
+        let mean = s[..n].iter().sum::<f64>() / n as f64;
+        let mut ss = 0.0;
+        for (o, &v) in out.iter_mut().zip(&s[..n]) {
+            *o = v - mean;
+            ss += *o * *o;
+        }
+        out[n..].iter_mut().for_each(|o| *o = 0.0);
+        ss
+    };
+    for pair in series.chunks(2) {
+        let ss_a = centred(pair[0], &mut re);
+        let ss_b = match pair.get(1) {
+            Some(b) => centred(b, &mut im),
+            None => {
+                im.iter_mut().for_each(|v| *v = 0.0);
+                0.0
+            }
+        };
+        plan.transform(&mut re, &mut im, false);
+        // Separate the two real signals: A = (Z_k + conj Z_{m−k})/2, B = (Z_k − conj Z_{m−k})/(2i).
+        // |A|²/ss_a has inverse transform m·ρ_a(t) (ρ_a(0) = 1, Parseval).
+        let (wa, wb) = (
+            if ss_a > 0.0 { 0.25 / ss_a } else { 0.0 },
+            if ss_b > 0.0 { 0.25 / ss_b } else { 0.0 },
+        );
+        used += usize::from(ss_a > 0.0) + usize::from(ss_b > 0.0);
+        for k in 0..m {
+            let (zr, zi) = (re[k], im[k]);
+            let r = (m - k) % m;
+            let (wr, wi) = (re[r], im[r]);
+            let pa = (zr + wr).powi(2) + (zi - wi).powi(2);
+            let pb = (zr - wr).powi(2) + (zi + wi).powi(2);
+            power[k] += wa * pa + wb * pb;
+        }
+    }
+    if used == 0 {
+        return None;
+    }
+    let mut zero = vec![0.0; m];
+    plan.transform(&mut power, &mut zero, true);
+    let scale = 1.0 / (m as f64 * used as f64);
+    power.truncate(n);
+    power.iter_mut().for_each(|v| *v *= scale);
+    Some(power)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    #[test]
-    fn fft_autocovariance_matches_direct_sum() {
-        let x: Vec<f64> = (0..37).map(|i| ((i * 7 % 11) as f64).sin() + 0.1 * i as f64).collect();
+    fn series(len: usize, k: usize) -> Vec<f64> {
+        (0..len)
+            .map(|i| (((i * 7 + k * 3) % 11) as f64).sin() + 0.1 * i as f64 * (k as f64 - 1.0))
+            .collect()
+    }
+
+    fn direct_acov(x: &[f64]) -> Vec<f64> {
         let n = x.len();
         let mean = x.iter().sum::<f64>() / n as f64;
+        (0..n)
+            .map(|t| {
+                (0..n - t)
+                    .map(|i| (x[i] - mean) * (x[i + t] - mean))
+                    .sum::<f64>()
+                    / n as f64
+            })
+            .collect()
+    }
+
+    #[test]
+    fn fft_autocovariance_matches_direct_sum() {
+        let x = series(37, 0);
         let acov = autocovariance(&x);
-        for t in 0..n {
-            let direct: f64 =
-                (0..n - t).map(|i| (x[i] - mean) * (x[i + t] - mean)).sum::<f64>() / n as f64;
-            assert!((acov[t] - direct).abs() < 1e-12, "lag {t}: {} vs {direct}", acov[t]);
+        for (t, d) in direct_acov(&x).iter().enumerate() {
+            assert!((acov[t] - d).abs() < 1e-12, "lag {t}: {} vs {d}", acov[t]);
         }
+    }
+
+    #[test]
+    fn mean_acf_matches_average_of_direct_normalised_acfs() {
+        // Three series (an odd count exercises the unpaired path) plus a constant one (skipped).
+        let xs: Vec<Vec<f64>> = (0..3).map(|k| series(50, k)).collect();
+        let constant = vec![2.0; 50];
+        let refs: Vec<&[f64]> = xs
+            .iter()
+            .map(Vec::as_slice)
+            .chain(std::iter::once(constant.as_slice()))
+            .collect();
+        let acf = mean_normalised_acf(&refs).unwrap();
+        let direct: Vec<Vec<f64>> = xs.iter().map(|x| direct_acov(x)).collect();
+        for t in 0..50 {
+            let want = direct.iter().map(|a| a[t] / a[0]).sum::<f64>() / 3.0;
+            assert!(
+                (acf[t] - want).abs() < 1e-12,
+                "lag {t}: {} vs {want}",
+                acf[t]
+            );
+        }
+        assert!(mean_normalised_acf(&[constant.as_slice()]).is_none());
     }
 }

@@ -18,6 +18,9 @@ use crate::likelihood::ln_normal_cdf;
 /// ln √(2π), used by the normal densities.
 const LN_SQRT_2PI: f64 = 0.918_938_533_204_672_8;
 
+/// Smallest accepted ln(probability) of a truncated normal's window.
+const MIN_LN_TRUNCATED_MASS: f64 = -400.0;
+
 /// Why a prior or parameter space is invalid.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum PriorError {
@@ -218,7 +221,9 @@ impl Prior {
             Prior::TruncatedNormal { mean, sd, min, max } => {
                 normal(mean, sd)?;
                 range(min, max)?;
-                if ln_normal_mass((min - mean) / sd, (max - mean) / sd).is_finite() {
+                // Windows beyond ~28 sd hold < e^-400 of the mass: the inverse-CDF sampler would
+                // underflow, and such a prior is a mistake rather than a belief.
+                if ln_normal_mass((min - mean) / sd, (max - mean) / sd) > MIN_LN_TRUNCATED_MASS {
                     Ok(())
                 } else {
                     Err(PriorError::NoMass {
@@ -436,16 +441,25 @@ mod tests {
             Prior::truncated_normal(0.0, 1.0, 60.0, 61.0),
             Err(PriorError::NoMass { .. })
         ));
-        let err = Parameter::new("cohesion_pa", Prior::LogUniform { min: -1.0, max: 1.0 })
-            .unwrap_err()
-            .to_string();
+        let err = Parameter::new(
+            "cohesion_pa",
+            Prior::LogUniform {
+                min: -1.0,
+                max: 1.0,
+            },
+        )
+        .unwrap_err()
+        .to_string();
         assert!(err.contains("cohesion_pa"), "{err}");
         let a = Parameter::new("a", Prior::uniform(0.0, 1.0).unwrap()).unwrap();
         assert!(matches!(
             ParameterSpace::new(vec![a.clone(), a]),
             Err(PriorError::DuplicateName { .. })
         ));
-        assert!(matches!(ParameterSpace::new(vec![]), Err(PriorError::Empty)));
+        assert!(matches!(
+            ParameterSpace::new(vec![]),
+            Err(PriorError::Empty)
+        ));
     }
 
     #[test]
@@ -469,7 +483,11 @@ mod tests {
         // Half-normal: truncation at the mean doubles the density.
         let t = Prior::truncated_normal(0.0, 1.0, 0.0, 50.0).unwrap();
         let full = Prior::normal(0.0, 1.0).unwrap();
-        assert_relative_eq!(t.ln_pdf(0.7), full.ln_pdf(0.7) + 2.0f64.ln(), epsilon = 1e-12);
+        assert_relative_eq!(
+            t.ln_pdf(0.7),
+            full.ln_pdf(0.7) + 2.0f64.ln(),
+            epsilon = 1e-12
+        );
         // Far-tail window (mass ≈ Φ(-10)) stays finite and correctly normalised: integrate numerically.
         let tail = Prior::truncated_normal(0.0, 1.0, 10.0, 12.0).unwrap();
         let n_int = 20_000;
@@ -489,7 +507,10 @@ mod tests {
         assert!(xs.iter().all(|&x| t.in_support(x)));
         let mean = xs.iter().sum::<f64>() / n as f64;
         // Half-normal mean √(2/π) = 0.7979; MC error ≈ 0.6/√n = 0.003.
-        assert!((mean - (2.0 / std::f64::consts::PI).sqrt()).abs() < 0.012, "{mean}");
+        assert!(
+            (mean - (2.0 / std::f64::consts::PI).sqrt()).abs() < 0.012,
+            "{mean}"
+        );
         let l = Prior::log_uniform(1e-2, 1e2).unwrap();
         let ln_mean = (0..n).map(|_| l.sample(&mut rng).ln()).sum::<f64>() / n as f64;
         assert!(ln_mean.abs() < 0.05, "{ln_mean}");

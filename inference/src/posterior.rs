@@ -203,9 +203,10 @@ mod tests {
 
     #[test]
     fn posterior_combines_prior_likelihood_and_reports_predictions() {
-        let space =
-            ParameterSpace::new(vec![Parameter::new("x", Prior::uniform(0.0, 10.0).unwrap()).unwrap()])
-                .unwrap();
+        let space = ParameterSpace::new(vec![
+            Parameter::new("x", Prior::uniform(0.0, 10.0).unwrap()).unwrap(),
+        ])
+        .unwrap();
         let obs = vec![Observation {
             name: "y".into(),
             quantity_index: 0,
@@ -242,7 +243,9 @@ mod tests {
         }];
         assert!(matches!(
             LogPosterior::new(space, bad, Linear),
-            Err(PosteriorError::Observation(LikelihoodError::QuantityIndex { .. }))
+            Err(PosteriorError::Observation(
+                LikelihoodError::QuantityIndex { .. }
+            ))
         ));
     }
 }

@@ -1,5 +1,11 @@
 //! The command line: one module per subcommand; this file only parses and dispatches.
 
+pub mod invert;
+pub mod plot;
+pub mod predict;
+pub mod simulate;
+pub mod train;
+
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
@@ -15,12 +21,29 @@ pub struct Cli {
 
 /// The subcommands.
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// Run an SPH simulation from a scenario file.
+    Simulate(simulate::SimulateArgs),
+    /// Fit Gaussian-process surrogates to a training table of simulation runs.
+    Train(train::TrainArgs),
+    /// Evaluate a trained surrogate at new points.
+    Predict(predict::PredictArgs),
+    /// Sample the posterior of the target properties given observations and a surrogate.
+    Invert(invert::InvertArgs),
+    /// Draw figures from posterior samples.
+    Plot(plot::PlotArgs),
+}
 
-/// Runs the command line and maps errors to a message on stderr and a non-zero exit status.
+/// Runs the command line and maps errors to a message on stderr and exit status 1.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
-    let result: anyhow::Result<()> = match cli.command {};
+    let result = match &cli.command {
+        Command::Simulate(a) => simulate::run(a),
+        Command::Train(a) => train::run(a),
+        Command::Predict(a) => predict::run(a),
+        Command::Invert(a) => invert::run(a),
+        Command::Plot(a) => plot::run(a),
+    };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

@@ -31,7 +31,13 @@ pub struct MomentumBalance {
 impl MomentumBalance {
     /// Along-track velocity change Δv_T = (m/M)[U_T + (β − 1)K] (m/s) and its variance, given β with
     /// variance `beta_var` and a target mass M with variance `mass_var`.
-    pub fn delta_v_along_track(&self, beta: f64, beta_var: f64, mass_kg: f64, mass_var: f64) -> (f64, f64) {
+    pub fn delta_v_along_track(
+        &self,
+        beta: f64,
+        beta_var: f64,
+        mass_kg: f64,
+        mass_var: f64,
+    ) -> (f64, f64) {
         let m = self.spacecraft_mass_kg;
         let dv = m / mass_kg * (self.u_along_track_m_s + (beta - 1.0) * self.ejecta_geometry_k_m_s);
         let d_beta = m * self.ejecta_geometry_k_m_s / mass_kg;

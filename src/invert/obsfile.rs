@@ -302,7 +302,12 @@ impl Locator<'_> {
             .count()
             + 1
     }
-    fn invalid<T>(&self, offset: usize, key: &str, message: impl fmt::Display) -> Result<T, ObsFileError> {
+    fn invalid<T>(
+        &self,
+        offset: usize,
+        key: &str,
+        message: impl fmt::Display,
+    ) -> Result<T, ObsFileError> {
         Err(ObsFileError::Invalid {
             path: self.path.to_path_buf(),
             line: self.line(offset),
@@ -311,14 +316,26 @@ impl Locator<'_> {
         })
     }
     /// A required numeric field, or an error at `at` (the table's anchor) naming the key.
-    fn need(&self, v: &Option<Spanned<f64>>, at: usize, key: &str, why: &str) -> Result<f64, ObsFileError> {
+    fn need(
+        &self,
+        v: &Option<Spanned<f64>>,
+        at: usize,
+        key: &str,
+        why: &str,
+    ) -> Result<f64, ObsFileError> {
         match v {
             Some(s) if s.get_ref().is_finite() => Ok(*s.get_ref()),
             Some(s) => self.invalid(s.span().start, key, "must be a finite number"),
             None => self.invalid(at, key, format!("missing (required for {why})")),
         }
     }
-    fn positive(&self, v: &Option<Spanned<f64>>, at: usize, key: &str, why: &str) -> Result<f64, ObsFileError> {
+    fn positive(
+        &self,
+        v: &Option<Spanned<f64>>,
+        at: usize,
+        key: &str,
+        why: &str,
+    ) -> Result<f64, ObsFileError> {
         let x = self.need(v, at, key, why)?;
         if x <= 0.0 {
             let off = v.as_ref().map_or(at, |s| s.span().start);
@@ -328,7 +345,11 @@ impl Locator<'_> {
     }
     fn unused(&self, v: &Option<Spanned<f64>>, key: &str, kind: &str) -> Result<(), ObsFileError> {
         match v {
-            Some(s) => self.invalid(s.span().start, key, format!("not used by `{kind}`; remove it")),
+            Some(s) => self.invalid(
+                s.span().start,
+                key,
+                format!("not used by `{kind}`; remove it"),
+            ),
             None => Ok(()),
         }
     }
@@ -407,7 +428,11 @@ impl ObsFile {
             }
         }
         if observations.is_empty() {
-            return loc.invalid(text.len(), "observations", "no enabled [[observations]] entry");
+            return loc.invalid(
+                text.len(),
+                "observations",
+                "no enabled [[observations]] entry",
+            );
         }
         let base = path.parent().unwrap_or_else(|| Path::new("."));
         Ok(ObsFile {
@@ -440,7 +465,11 @@ fn validate_prior(loc: &Locator, key: &str, s: &PriorSpec) -> Result<PriorKind, 
         let max = loc.need(&s.max, at, &format!("{key}.max"), kind)?;
         if min >= max {
             let off = s.max.as_ref().map_or(at, |m| m.span().start);
-            return loc.invalid(off, &format!("{key}.max"), format!("min ({min}) must be < max ({max})"));
+            return loc.invalid(
+                off,
+                &format!("{key}.max"),
+                format!("min ({min}) must be < max ({max})"),
+            );
         }
         Ok((min, max))
     };
@@ -457,7 +486,11 @@ fn validate_prior(loc: &Locator, key: &str, s: &PriorSpec) -> Result<PriorKind, 
             let (min, max) = bounds(loc)?;
             if min <= 0.0 {
                 let off = s.min.as_ref().map_or(at, |m| m.span().start);
-                return loc.invalid(off, &format!("{key}.min"), format!("log-uniform needs min > 0, got {min}"));
+                return loc.invalid(
+                    off,
+                    &format!("{key}.min"),
+                    format!("log-uniform needs min > 0, got {min}"),
+                );
             }
             PriorKind::LogUniform { min, max }
         }
@@ -485,13 +518,22 @@ fn validate_prior(loc: &Locator, key: &str, s: &PriorSpec) -> Result<PriorKind, 
     Ok(prior)
 }
 
-fn validate_observation(loc: &Locator, key: &str, s: &ObservationSpec) -> Result<Observation, ObsFileError> {
+fn validate_observation(
+    loc: &Locator,
+    key: &str,
+    s: &ObservationSpec,
+) -> Result<Observation, ObsFileError> {
     let at = s.likelihood.span().start;
     let kind = s.likelihood.get_ref().as_str();
     let k = |f: &str| format!("{key}.{f}");
     let likelihood = match kind {
         "gaussian" | "lower-bound" | "upper-bound" => {
-            for (v, f) in [(&s.sigma_lower, "sigma_lower"), (&s.sigma_upper, "sigma_upper"), (&s.min, "min"), (&s.max, "max")] {
+            for (v, f) in [
+                (&s.sigma_lower, "sigma_lower"),
+                (&s.sigma_upper, "sigma_upper"),
+                (&s.min, "min"),
+                (&s.max, "max"),
+            ] {
                 loc.unused(v, &k(f), kind)?;
             }
             let value = loc.need(&s.value, at, &k("value"), kind)?;
@@ -513,7 +555,11 @@ fn validate_observation(loc: &Locator, key: &str, s: &ObservationSpec) -> Result
             }
         }
         "interval" => {
-            for (v, f) in [(&s.value, "value"), (&s.sigma_lower, "sigma_lower"), (&s.sigma_upper, "sigma_upper")] {
+            for (v, f) in [
+                (&s.value, "value"),
+                (&s.sigma_lower, "sigma_lower"),
+                (&s.sigma_upper, "sigma_upper"),
+            ] {
                 loc.unused(v, &k(f), kind)?;
             }
             let min = loc.need(&s.min, at, &k("min"), kind)?;
@@ -525,7 +571,9 @@ fn validate_observation(loc: &Locator, key: &str, s: &ObservationSpec) -> Result
             let sigma = match &s.sigma {
                 None => 0.0,
                 Some(v) if *v.get_ref() >= 0.0 && v.get_ref().is_finite() => *v.get_ref(),
-                Some(v) => return loc.invalid(v.span().start, &k("sigma"), "must be ≥ 0 (0 = hard edges)"),
+                Some(v) => {
+                    return loc.invalid(v.span().start, &k("sigma"), "must be ≥ 0 (0 = hard edges)");
+                }
             };
             LikelihoodKind::Interval { min, max, sigma }
         }
@@ -593,15 +641,35 @@ sigma = 0.5
         let f = parse(GOOD).unwrap();
         assert_eq!(f.surrogate_path, Path::new("dir/surrogates/x.json"));
         assert_eq!(f.parameters.len(), 2);
-        assert_eq!(f.parameters[1].1, PriorKind::LogUniform { min: 0.1, max: 500.0 });
+        assert_eq!(
+            f.parameters[1].1,
+            PriorKind::LogUniform {
+                min: 0.1,
+                max: 500.0
+            }
+        );
         assert_eq!(f.parameter_line("a"), Some(6));
-        assert_eq!(f.nuisance[0].1, PriorKind::Normal { mean: 10.0, sd: 1.0 });
-        assert_eq!(f.observations[0].0.likelihood, LikelihoodKind::Gaussian { value: 1.0, sigma: 0.5 });
+        assert_eq!(
+            f.nuisance[0].1,
+            PriorKind::Normal {
+                mean: 10.0,
+                sd: 1.0
+            }
+        );
+        assert_eq!(
+            f.observations[0].0.likelihood,
+            LikelihoodKind::Gaussian {
+                value: 1.0,
+                sigma: 0.5
+            }
+        );
     }
 
     fn invalid(t: &str) -> (usize, String, String) {
         match parse(t).unwrap_err() {
-            ObsFileError::Invalid { line, key, message, .. } => (line, key, message),
+            ObsFileError::Invalid {
+                line, key, message, ..
+            } => (line, key, message),
             e => panic!("expected Invalid, got {e}"),
         }
     }
@@ -631,7 +699,11 @@ sigma = 0.5
     #[test]
     fn unknown_key_and_wrong_type_are_parse_errors_with_line() {
         for (bad, line, word) in [
-            (GOOD.replace("sigma = 0.5", "sigma = 0.5\nsigmaa = 1.0"), 26, "sigmaa"),
+            (
+                GOOD.replace("sigma = 0.5", "sigma = 0.5\nsigmaa = 1.0"),
+                26,
+                "sigmaa",
+            ),
             (GOOD.replace("value = 1.0", "value = \"one\""), 24, "value"),
         ] {
             match parse(&bad).unwrap_err() {

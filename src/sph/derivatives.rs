@@ -17,7 +17,8 @@ use super::neighbours::{NeighbourError, NeighbourList, find_neighbours};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum DensityMode {
-    /// Integrate dρ/dt = Σ m_j v_ij·∇W_ij (default; right for solids and free surfaces).
+    /// Integrate dρ_i/dt = ρ_i Σ_j (m_j/ρ_j) v_ij·∇W_ij (default; right for solids and free
+    /// surfaces).
     #[default]
     Continuity,
     /// ρ_i = Σ_j m_j W_ij + m_i W(0, h_i), recomputed from positions at every evaluation.
@@ -175,11 +176,11 @@ pub fn evaluate(
                 a[2] += f[2];
                 e += energy(m[j], p_over_rho2[i], pi_ij, vij, gw);
                 if continuity_on {
-                    d += continuity(m[j], vij, gw);
+                    d += continuity(m[j], density[j], vij, gw);
                 }
             }
             *acc = a;
-            *drho = d;
+            *drho = density[i] * d;
             *du = e;
             *mmax = worst;
         });

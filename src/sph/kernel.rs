@@ -192,7 +192,10 @@ mod tests {
                     let eps = 1e-6;
                     let fd = (k.w(r + eps, h) - k.w(r - eps, h)) / (2.0 * eps);
                     let an = k.dw_dr(r, h);
-                    assert!((fd - an).abs() < 1e-6 * (1.0 + an.abs()), "{kind:?} {d}D r={r}");
+                    assert!(
+                        (fd - an).abs() < 1e-6 * (1.0 + an.abs()),
+                        "{kind:?} {d}D r={r}"
+                    );
                     assert!(an <= 0.0);
                 }
                 assert_eq!(k.w(2.0 * h, h), 0.0);
@@ -215,7 +218,11 @@ mod tests {
             for i in -5..=5 {
                 for j in -5..=5 {
                     for l in -5..=5 {
-                        let x = [i as f64 * dx - c[0], j as f64 * dx - c[1], l as f64 * dx - c[2]];
+                        let x = [
+                            i as f64 * dx - c[0],
+                            j as f64 * dx - c[1],
+                            l as f64 * dx - c[2],
+                        ];
                         let r = (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt();
                         s += dx.powi(3) * k.w(r, h);
                         if r > 0.0 {

@@ -1,5 +1,21 @@
 //! Smoothed-particle hydrodynamics solver.
+//!
+//! Layout: [`particles`] (structure-of-arrays state), [`kernel`], [`neighbours`] (cell list),
+//! [`interactions`] (pure pair terms), [`derivatives`] (the loops), [`integrator`] (time step),
+//! [`conservation`] (diagnostics).
 
+pub mod conservation;
+pub mod derivatives;
 pub mod eos;
+pub mod exact;
 pub mod gravity;
+pub mod integrator;
+pub mod interactions;
+pub mod io;
+pub mod kernel;
 pub mod material;
+pub mod material_table;
+pub mod neighbours;
+pub mod particles;
+pub mod run;
+pub mod scenario;

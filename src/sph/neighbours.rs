@@ -256,7 +256,8 @@ mod tests {
                     p
                 })
                 .collect();
-            let h: Vec<f64> = (0..n).map(|_| rng.random_range(0.01..0.12)).collect();
+            let hmax = [0.0, 0.12, 0.12, 0.25][dim];
+            let h: Vec<f64> = (0..n).map(|_| rng.random_range(0.2 * hmax..hmax)).collect();
             let list = find_neighbours(&x, &h, dim, 10_000).unwrap();
             let reference = brute_force(&x, &h);
             let mut pairs = 0;
@@ -303,8 +304,14 @@ mod tests {
             .map(|_| [rng.random(), rng.random(), rng.random()])
             .collect();
         let h = vec![0.05; x.len()];
-        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
-        let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let two = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
         let a = one.install(|| find_neighbours(&x, &h, 3, 512).unwrap());
         let b = two.install(|| find_neighbours(&x, &h, 3, 512).unwrap());
         assert_eq!(a, b);

@@ -1,0 +1,66 @@
+//! `ejecta simulate`: run an SPH scenario.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+
+use crate::sph::run::{RunOptions, run as run_scenario};
+use crate::sph::scenario::SnapshotFormat;
+
+/// Run an SPH scenario file and write snapshots, `log.csv` and `summary.toml` into `--out`.
+#[derive(Debug, clap::Args)]
+pub struct SimulateArgs {
+    /// Scenario TOML file (materials, initial conditions, end time, output cadence).
+    pub scenario: PathBuf,
+    /// Output folder; created if missing. Receives `snapshots/NNNNN.{vtu,csv}`, `log.csv`,
+    /// `summary.toml` and, when the scenario asks for them, `checkpoints/`.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Worker threads (default: all cores, or RAYON_NUM_THREADS). Results are bitwise
+    /// identical for any thread count.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Continue from the newest valid checkpoint in `OUT/checkpoints` (starts from t = 0 if
+    /// there is none). The resumed run equals an uninterrupted one bit for bit.
+    #[arg(long)]
+    pub resume: bool,
+    /// Snapshot format, `vtu` or `csv` (default: the scenario's `[output] format`, else vtu).
+    #[arg(long)]
+    pub format: Option<SnapshotFormat>,
+    /// No progress bar and no final report on stderr.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Runs `ejecta simulate`.
+pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = args.threads {
+        anyhow::ensure!(n >= 1, "--threads must be ≥ 1");
+        builder = builder.num_threads(n);
+    }
+    let pool = builder.build().context("cannot start the worker threads")?;
+    let opts = RunOptions {
+        out_dir: args.out.clone(),
+        resume: args.resume,
+        format: args.format,
+        progress: !args.quiet,
+        threads: pool.current_num_threads(),
+    };
+    let report = pool.install(|| run_scenario(&args.scenario, &opts))?;
+    if !args.quiet {
+        let drift = (report.last.total_energy_j - report.initial.total_energy_j)
+            / report.initial.total_energy_j.abs().max(f64::MIN_POSITIVE);
+        eprintln!(
+            "done: {} particles, {} steps to t = {} s in {:.1} s ({:.3e} particle-steps/s); \
+             relative energy change {drift:.2e}; output in {}",
+            report.particles,
+            report.steps,
+            report.time_s,
+            report.wall_time_s,
+            report.particle_steps_per_s,
+            args.out.display()
+        );
+    }
+    Ok(())
+}

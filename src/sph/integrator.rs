@@ -1,0 +1,500 @@
+//! Time integration: a second-order kick–drift–kick predictor–corrector with one right-hand-side
+//! evaluation per step, and an adaptive global time step (`physics.md` §2).
+//!
+//! Step from t to t + Δt, with derivatives f_n = (a, ρ̇, u̇) known at t:
+//! - predictor: x' = x + Δt v + ½Δt² a_n; v' = v + Δt a_n; ρ' = ρ + Δt ρ̇_n; u' = u + Δt u̇_n;
+//! - evaluate f' at the predicted state;
+//! - corrector (trapezoidal): v ← v + ½Δt(a_n + a'), ρ ← ρ + ½Δt(ρ̇_n + ρ̇'), u likewise;
+//!   positions keep the predictor value (exact for the trapezoidal velocity).
+//!
+//! f' is reused as f_n of the next step, which is why checkpoints store the derivatives: a
+//! resumed run then repeats the uninterrupted one bit for bit.
+
+use rayon::prelude::*;
+
+use super::derivatives::{DensityMode, Derivatives, RhsConfig, StateView, evaluate};
+use super::material_table::SphMaterial;
+use super::neighbours::NeighbourError;
+use super::particles::Particles;
+
+/// Time-step control (`[time_step]` in a scenario).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TimeStepConfig {
+    /// Courant number C in Δt ≤ C h/(c + 1.2(αc + β max|μ|)).
+    pub cfl: f64,
+    /// k in the acceleration criterion Δt ≤ k √(h/|a|).
+    pub acceleration_factor: f64,
+    /// Largest relative change of ρ per step, and of u per step where u decreases.
+    pub max_relative_change: f64,
+    /// A step below this aborts the run (collapsing time step), s.
+    pub dt_min_s: f64,
+    /// Optional ceiling on the step, s.
+    pub dt_max_s: Option<f64>,
+}
+
+impl Default for TimeStepConfig {
+    fn default() -> Self {
+        Self {
+            cfl: 0.3,
+            acceleration_factor: 0.25,
+            max_relative_change: 0.1,
+            dt_min_s: 1e-16,
+            dt_max_s: None,
+        }
+    }
+}
+
+/// Everything the solver needs besides particles and materials.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolverConfig {
+    /// Right-hand-side options (kernel, density mode, neighbour cap).
+    pub rhs: RhsConfig,
+    /// Time-step control.
+    pub time_step: TimeStepConfig,
+    /// Factor η in h = η (m/ρ)^{1/d}: sets the expected neighbour count.
+    pub h_factor: f64,
+    /// Lower bound on h, m.
+    pub h_min_m: f64,
+    /// Upper bound on h, m.
+    pub h_max_m: f64,
+}
+
+/// η such that a sphere of radius 2h holds `neighbours` particles of volume m/ρ.
+pub fn h_factor_for_neighbours(neighbours: f64, dimension: usize) -> f64 {
+    let unit_volume = match dimension {
+        1 => 2.0,
+        2 => std::f64::consts::PI,
+        _ => 4.0 / 3.0 * std::f64::consts::PI,
+    };
+    0.5 * (neighbours / unit_volume).powf(1.0 / dimension as f64)
+}
+
+/// Which criterion set the time step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Limiter {
+    /// Courant condition with the viscous signal speed.
+    Courant,
+    /// Acceleration criterion.
+    Acceleration,
+    /// Relative density change.
+    Density,
+    /// Relative (decreasing) internal-energy change.
+    Energy,
+    /// The configured `dt_max_s`.
+    Ceiling,
+    /// The caller's ceiling (the step lands on an output time).
+    Output,
+}
+
+impl std::fmt::Display for Limiter {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let s = match self {
+            Limiter::Courant => "Courant",
+            Limiter::Acceleration => "acceleration",
+            Limiter::Density => "density change",
+            Limiter::Energy => "energy change",
+            Limiter::Ceiling => "dt_max",
+            Limiter::Output => "output time",
+        };
+        f.write_str(s)
+    }
+}
+
+/// The stable step and what limits it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TimeStepLimit {
+    /// Largest stable step, s.
+    pub dt_s: f64,
+    /// Particle that sets it.
+    pub particle: usize,
+    /// Criterion that sets it.
+    pub limiter: Limiter,
+}
+
+/// Why the solver stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum SolverError {
+    /// Neighbour search failed.
+    #[error("step {step}, t = {time_s:e} s: {source}")]
+    Neighbours {
+        /// Step number.
+        step: u64,
+        /// Simulated time, s.
+        time_s: f64,
+        /// Underlying error (names the particle).
+        source: NeighbourError,
+    },
+    /// A field became NaN/infinite or density non-positive.
+    #[error("step {step}, t = {time_s:e} s: particle {particle} has {quantity} = {value}")]
+    NonFinite {
+        /// Step number.
+        step: u64,
+        /// Simulated time, s.
+        time_s: f64,
+        /// Particle index.
+        particle: usize,
+        /// Which field.
+        quantity: &'static str,
+        /// Offending value.
+        value: f64,
+    },
+    /// The stable step fell below `dt_min_s`.
+    #[error(
+        "step {step}, t = {time_s:e} s: time step collapsed to {dt_s:e} s (< dt_min_s = \
+         {dt_min_s:e}), limited by the {limiter} criterion at particle {particle}"
+    )]
+    TimeStepCollapse {
+        /// Step number.
+        step: u64,
+        /// Simulated time, s.
+        time_s: f64,
+        /// The step, s.
+        dt_s: f64,
+        /// The floor, s.
+        dt_min_s: f64,
+        /// Limiting particle.
+        particle: usize,
+        /// Limiting criterion.
+        limiter: Limiter,
+    },
+}
+
+/// A running simulation: state, materials, settings, and the derivatives at the current state.
+#[derive(Clone, Debug)]
+pub struct Simulation {
+    /// Particle state.
+    pub particles: Particles,
+    /// Material table.
+    pub materials: Vec<SphMaterial>,
+    /// Solver settings.
+    pub config: SolverConfig,
+    /// Simulated time, s.
+    pub time_s: f64,
+    /// Completed steps.
+    pub step: u64,
+    derivatives: Derivatives,
+}
+
+impl Simulation {
+    /// Starts a run: sets h from the density, evaluates the derivatives of the initial state.
+    pub fn new(
+        mut particles: Particles,
+        materials: Vec<SphMaterial>,
+        config: SolverConfig,
+    ) -> Result<Self, SolverError> {
+        update_smoothing_lengths(&mut particles, &config);
+        let mut sim = Simulation {
+            particles,
+            materials,
+            config,
+            time_s: 0.0,
+            step: 0,
+            derivatives: Derivatives::default(),
+        };
+        let d = sim.evaluate_at_current()?;
+        if config.rhs.density_mode == DensityMode::Summation {
+            sim.particles.density_kgm3.clone_from(&d.density_kgm3);
+        }
+        sim.derivatives = d;
+        sim.update_eos();
+        sim.check_finite()?;
+        Ok(sim)
+    }
+
+    /// Rebuilds a run from a checkpoint's content (the derivatives at the stored state).
+    pub fn restore(
+        particles: Particles,
+        materials: Vec<SphMaterial>,
+        config: SolverConfig,
+        time_s: f64,
+        step: u64,
+        derivatives: Derivatives,
+    ) -> Self {
+        Simulation {
+            particles,
+            materials,
+            config,
+            time_s,
+            step,
+            derivatives,
+        }
+    }
+
+    /// Derivatives at the current state.
+    pub fn derivatives(&self) -> &Derivatives {
+        &self.derivatives
+    }
+
+    fn evaluate_at_current(&self) -> Result<Derivatives, SolverError> {
+        let p = &self.particles;
+        let view = StateView {
+            position_m: &p.position_m,
+            velocity_ms: &p.velocity_ms,
+            mass_kg: &p.mass_kg,
+            density_kgm3: &p.density_kgm3,
+            internal_energy_jkg: &p.internal_energy_jkg,
+            smoothing_length_m: &p.smoothing_length_m,
+            material: &p.material,
+        };
+        evaluate(&view, &self.materials, &self.config.rhs).map_err(|source| {
+            SolverError::Neighbours {
+                step: self.step,
+                time_s: self.time_s,
+                source,
+            }
+        })
+    }
+
+    /// Largest stable step at the current state (minimum over particles and criteria; ties go
+    /// to the lowest particle index so the answer does not depend on the thread count).
+    pub fn time_step(&self) -> TimeStepLimit {
+        let p = &self.particles;
+        let d = &self.derivatives;
+        let ts = self.config.time_step;
+        let continuity = self.config.rhs.density_mode == DensityMode::Continuity;
+        let best = (0..p.len())
+            .into_par_iter()
+            .map(|i| {
+                let h = p.smoothing_length_m[i];
+                let c = p.sound_speed_ms[i];
+                let visc = &self.materials[p.material[i] as usize].viscosity;
+                let signal = c + 1.2 * (visc.alpha * c + visc.beta * d.max_mu_ms[i]);
+                let mut best = (f64::INFINITY, Limiter::Courant);
+                let mut take = |dt: f64, lim: Limiter| {
+                    if dt < best.0 {
+                        best = (dt, lim);
+                    }
+                };
+                if signal > 0.0 {
+                    take(ts.cfl * h / signal, Limiter::Courant);
+                }
+                let a = d.acceleration_ms2[i];
+                let amag = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+                if amag > 0.0 {
+                    take(
+                        ts.acceleration_factor * (h / amag).sqrt(),
+                        Limiter::Acceleration,
+                    );
+                }
+                let drho = d.density_rate[i].abs();
+                if continuity && drho > 0.0 {
+                    take(
+                        ts.max_relative_change * p.density_kgm3[i] / drho,
+                        Limiter::Density,
+                    );
+                }
+                // Only a decreasing energy is limited: heating from a cold state at a shock is
+                // physical and would otherwise stall the run.
+                let du = d.energy_rate[i];
+                let u = p.internal_energy_jkg[i];
+                if du < 0.0 && u > 0.0 {
+                    take(ts.max_relative_change * u / -du, Limiter::Energy);
+                }
+                (best.0, i, best.1)
+            })
+            .reduce(
+                || (f64::INFINITY, usize::MAX, Limiter::Ceiling),
+                |a, b| {
+                    if b.0 < a.0 || (b.0 == a.0 && b.1 < a.1) {
+                        b
+                    } else {
+                        a
+                    }
+                },
+            );
+        let mut limit = TimeStepLimit {
+            dt_s: best.0,
+            particle: if best.1 == usize::MAX { 0 } else { best.1 },
+            limiter: best.2,
+        };
+        if let Some(max) = ts.dt_max_s
+            && max < limit.dt_s
+        {
+            limit.dt_s = max;
+            limit.limiter = Limiter::Ceiling;
+        }
+        limit
+    }
+
+    /// Advances by one step of at most `ceiling_s` (e.g. the time to the next output); returns
+    /// the step taken. Fails on a collapsing step, a neighbour overflow or a non-finite state.
+    pub fn advance(&mut self, ceiling_s: f64) -> Result<TimeStepLimit, SolverError> {
+        let mut limit = self.time_step();
+        if limit.dt_s < self.config.time_step.dt_min_s {
+            return Err(SolverError::TimeStepCollapse {
+                step: self.step,
+                time_s: self.time_s,
+                dt_s: limit.dt_s,
+                dt_min_s: self.config.time_step.dt_min_s,
+                particle: limit.particle,
+                limiter: limit.limiter,
+            });
+        }
+        if ceiling_s <= limit.dt_s {
+            limit.dt_s = ceiling_s;
+            limit.limiter = Limiter::Output;
+        }
+        let dt = limit.dt_s;
+        let continuity = self.config.rhs.density_mode == DensityMode::Continuity;
+        let p = &self.particles;
+        let f0 = &self.derivatives;
+        let n = p.len();
+        let half = 0.5 * dt;
+        let x_new: Vec<[f64; 3]> = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let (x, v, a) = (p.position_m[i], p.velocity_ms[i], f0.acceleration_ms2[i]);
+                [
+                    x[0] + dt * (v[0] + half * a[0]),
+                    x[1] + dt * (v[1] + half * a[1]),
+                    x[2] + dt * (v[2] + half * a[2]),
+                ]
+            })
+            .collect();
+        let v_pred: Vec<[f64; 3]> = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let (v, a) = (p.velocity_ms[i], f0.acceleration_ms2[i]);
+                [v[0] + dt * a[0], v[1] + dt * a[1], v[2] + dt * a[2]]
+            })
+            .collect();
+        let rho_pred: Vec<f64> = if continuity {
+            (0..n)
+                .into_par_iter()
+                .map(|i| p.density_kgm3[i] + dt * f0.density_rate[i])
+                .collect()
+        } else {
+            p.density_kgm3.clone()
+        };
+        let u_pred: Vec<f64> = (0..n)
+            .into_par_iter()
+            .map(|i| p.internal_energy_jkg[i] + dt * f0.energy_rate[i])
+            .collect();
+        let view = StateView {
+            position_m: &x_new,
+            velocity_ms: &v_pred,
+            mass_kg: &p.mass_kg,
+            density_kgm3: &rho_pred,
+            internal_energy_jkg: &u_pred,
+            smoothing_length_m: &p.smoothing_length_m,
+            material: &p.material,
+        };
+        let f1 = evaluate(&view, &self.materials, &self.config.rhs).map_err(|source| {
+            SolverError::Neighbours {
+                step: self.step,
+                time_s: self.time_s,
+                source,
+            }
+        })?;
+        drop(v_pred);
+        drop(u_pred);
+        drop(rho_pred);
+
+        let p = &mut self.particles;
+        let f0 = &self.derivatives;
+        p.position_m = x_new;
+        p.velocity_ms
+            .par_iter_mut()
+            .zip(&f0.acceleration_ms2)
+            .zip(&f1.acceleration_ms2)
+            .for_each(|((v, a0), a1)| {
+                for k in 0..3 {
+                    v[k] += half * (a0[k] + a1[k]);
+                }
+            });
+        p.internal_energy_jkg
+            .par_iter_mut()
+            .zip(&f0.energy_rate)
+            .zip(&f1.energy_rate)
+            .for_each(|((u, d0), d1)| *u += half * (d0 + d1));
+        if continuity {
+            p.density_kgm3
+                .par_iter_mut()
+                .zip(&f0.density_rate)
+                .zip(&f1.density_rate)
+                .for_each(|((r, d0), d1)| *r += half * (d0 + d1));
+        } else {
+            p.density_kgm3.clone_from(&f1.density_kgm3);
+        }
+        self.derivatives = f1;
+        self.time_s += dt;
+        self.step += 1;
+        update_smoothing_lengths(&mut self.particles, &self.config);
+        self.update_eos();
+        self.check_finite()?;
+        Ok(limit)
+    }
+
+    /// Pressure and sound speed at the current (corrected) state.
+    fn update_eos(&mut self) {
+        let p = &mut self.particles;
+        let mats = &self.materials;
+        let (rho, u, mat) = (&p.density_kgm3, &p.internal_energy_jkg, &p.material);
+        (&mut p.pressure_pa[..], &mut p.sound_speed_ms[..])
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(i, (pr, c))| {
+                let (pp, cc) = mats[mat[i] as usize].pressure_sound_speed(rho[i], u[i]);
+                *pr = pp;
+                *c = cc;
+            });
+    }
+
+    /// First particle (by index) with a non-finite field or a non-positive density.
+    fn check_finite(&self) -> Result<(), SolverError> {
+        let p = &self.particles;
+        let bad = (0..p.len()).into_par_iter().find_first(|&i| {
+            !(p.position_m[i].iter().all(|v| v.is_finite())
+                && p.velocity_ms[i].iter().all(|v| v.is_finite())
+                && p.internal_energy_jkg[i].is_finite()
+                && p.pressure_pa[i].is_finite()
+                && p.density_kgm3[i].is_finite()
+                && p.density_kgm3[i] > 0.0)
+        });
+        let Some(i) = bad else { return Ok(()) };
+        let (quantity, value) = if let Some(v) = p.position_m[i].iter().find(|v| !v.is_finite()) {
+            ("position", *v)
+        } else if let Some(v) = p.velocity_ms[i].iter().find(|v| !v.is_finite()) {
+            ("velocity", *v)
+        } else if !p.internal_energy_jkg[i].is_finite() {
+            ("internal energy", p.internal_energy_jkg[i])
+        } else if !p.pressure_pa[i].is_finite() {
+            ("pressure", p.pressure_pa[i])
+        } else {
+            ("density", p.density_kgm3[i])
+        };
+        Err(SolverError::NonFinite {
+            step: self.step,
+            time_s: self.time_s,
+            particle: i,
+            quantity,
+            value,
+        })
+    }
+}
+
+/// h_i = clamp(η (m_i/ρ_i)^{1/d}, h_min, h_max): keeps the expected neighbour count at the target.
+pub fn update_smoothing_lengths(p: &mut Particles, cfg: &SolverConfig) {
+    let d = cfg.rhs.kernel.dimension();
+    let inv_d = 1.0 / d as f64;
+    let (m, rho) = (&p.mass_kg, &p.density_kgm3);
+    p.smoothing_length_m
+        .par_iter_mut()
+        .enumerate()
+        .for_each(|(i, h)| {
+            let vol = m[i] / rho[i];
+            let raw = cfg.h_factor
+                * match d {
+                    1 => vol,
+                    2 => vol.sqrt(),
+                    3 => vol.cbrt(),
+                    _ => vol.powf(inv_d),
+                };
+            // NaN (ρ ≤ 0 upstream) keeps the old h; check_finite reports the cause.
+            if raw.is_finite() {
+                *h = raw.clamp(cfg.h_min_m, cfg.h_max_m);
+            }
+        });
+}

@@ -1,0 +1,430 @@
+//! The run driver behind `ejecta simulate`: output cadence, snapshots, `log.csv`, checkpoints,
+//! resume, progress bar and `summary.toml`.
+//!
+//! A run is a pure function of its scenario file: the state written at any step does not depend
+//! on the thread count, on checkpoint cadence, or on whether the run was resumed.
+
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use sha2::{Digest, Sha256};
+
+use super::conservation::Conserved;
+use super::integrator::{Limiter, Simulation, SolverError, TimeStepLimit};
+use super::io::{checkpoint, csv, material_names, vtu, write_atomic};
+use super::scenario::{Scenario, ScenarioError, SnapshotFormat};
+
+/// Command-line level options of a run.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Output folder.
+    pub out_dir: PathBuf,
+    /// Continue from the newest valid checkpoint in `out_dir/checkpoints`.
+    pub resume: bool,
+    /// Overrides the scenario's snapshot format.
+    pub format: Option<SnapshotFormat>,
+    /// Draw a progress bar on stderr.
+    pub progress: bool,
+    /// Worker threads in use (recorded in the summary).
+    pub threads: usize,
+}
+
+/// What a finished run reports.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct RunReport {
+    /// Steps taken in total (including those before a resume).
+    pub steps: u64,
+    /// Final simulated time, s.
+    pub time_s: f64,
+    /// Number of particles.
+    pub particles: usize,
+    /// Snapshots written by this invocation.
+    pub snapshots_written: usize,
+    /// Step the run was resumed from, if any.
+    pub resumed_from_step: Option<u64>,
+    /// Wall-clock time of this invocation, s.
+    pub wall_time_s: f64,
+    /// Particle-steps per wall-clock second in this invocation.
+    pub particle_steps_per_s: f64,
+    /// Diagnostics at t = 0 (of the state the run started from).
+    pub initial: Conserved,
+    /// Diagnostics at the end.
+    pub last: Conserved,
+}
+
+/// Why a run failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// Bad scenario.
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// The solver stopped; the last state was written to `snapshot`.
+    #[error("{source}; last state written to {}", snapshot.display())]
+    Solver {
+        /// What went wrong (step, time, particle).
+        source: SolverError,
+        /// Snapshot of the state at the failure.
+        snapshot: PathBuf,
+    },
+    /// A file could not be written or read.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// File or folder.
+        path: PathBuf,
+        /// OS error.
+        source: std::io::Error,
+    },
+    /// The checkpoint belongs to another scenario.
+    #[error(
+        "{}: written by a scenario with SHA-256 {found}, but {scenario} has SHA-256 {expected}; \
+         resume with the original scenario or use a fresh --out folder",
+        checkpoint.display()
+    )]
+    ScenarioMismatch {
+        /// Checkpoint file.
+        checkpoint: PathBuf,
+        /// Scenario file.
+        scenario: String,
+        /// Hash in the checkpoint.
+        found: String,
+        /// Hash of the scenario given now.
+        expected: String,
+    },
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
+    move |source| RunError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().fold(String::new(), |mut s, b| {
+        let _ = write!(s, "{b:02x}");
+        s
+    })
+}
+
+/// Header of `log.csv`.
+pub const LOG_HEADER: &str = "step,time,dt,kinetic_energy,internal_energy,total_energy,\
+momentum_x,momentum_y,momentum_z,angular_momentum_x,angular_momentum_y,angular_momentum_z,\
+mass,dt_limiter,dt_particle";
+
+fn log_row(sim: &Simulation, last: Option<&TimeStepLimit>) -> String {
+    let c = Conserved::of(&sim.particles);
+    let (dt, lim, part) = match last {
+        Some(l) => (l.dt_s, l.limiter.to_string(), l.particle.to_string()),
+        None => (0.0, String::new(), String::new()),
+    };
+    format!(
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+        sim.step,
+        sim.time_s,
+        dt,
+        c.kinetic_energy_j,
+        c.internal_energy_j,
+        c.total_energy_j,
+        c.momentum_kgms[0],
+        c.momentum_kgms[1],
+        c.momentum_kgms[2],
+        c.angular_momentum_kgm2s[0],
+        c.angular_momentum_kgm2s[1],
+        c.angular_momentum_kgm2s[2],
+        c.mass_kg,
+        lim,
+        part
+    )
+}
+
+struct Outputs {
+    snapshots: PathBuf,
+    checkpoints: PathBuf,
+    log: PathBuf,
+    format: SnapshotFormat,
+}
+
+impl Outputs {
+    fn snapshot(&self, sim: &Simulation, index: u64) -> Result<PathBuf, RunError> {
+        let path = self
+            .snapshots
+            .join(format!("{index:05}.{}", self.format.extension()));
+        let text = match self.format {
+            SnapshotFormat::Csv => csv::render(&sim.particles, &material_names(&sim.materials)),
+            SnapshotFormat::Vtu => vtu::render(&sim.particles, sim.time_s),
+        };
+        write_atomic(&path, text.as_bytes()).map_err(io_err(&path))?;
+        Ok(path)
+    }
+
+    fn append_log(&self, row: &str) -> Result<(), RunError> {
+        let mut f = std::fs::OpenOptions::new()
+            .append(true)
+            .create(true)
+            .open(&self.log)
+            .map_err(io_err(&self.log))?;
+        f.write_all(row.as_bytes()).map_err(io_err(&self.log))
+    }
+}
+
+/// Runs the scenario at `scenario_path` to its end time.
+pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunError> {
+    let wall = Instant::now();
+    let text = std::fs::read(scenario_path).map_err(|source| ScenarioError::Io {
+        path: scenario_path.to_path_buf(),
+        source,
+    })?;
+    let sha: [u8; 32] = Sha256::digest(&text).into();
+    let text = String::from_utf8(text).map_err(|e| ScenarioError::Parse {
+        path: scenario_path.to_path_buf(),
+        message: format!("not UTF-8: {e}"),
+    })?;
+    let scenario = Scenario::from_toml(&text, scenario_path)?;
+    let base = scenario_path.parent().unwrap_or(Path::new("."));
+    let setup = scenario.build(scenario_path, base)?;
+
+    let out = Outputs {
+        snapshots: opts.out_dir.join("snapshots"),
+        checkpoints: opts.out_dir.join("checkpoints"),
+        log: opts.out_dir.join("log.csv"),
+        format: opts.format.unwrap_or(scenario.output.format),
+    };
+    std::fs::create_dir_all(&out.snapshots).map_err(io_err(&out.snapshots))?;
+
+    let end = scenario.run.end_time_s;
+    let interval = scenario.output.interval_s;
+    let output_time = |k: u64| match interval {
+        Some(dt) => (k as f64 * dt).min(end),
+        None => {
+            if k == 0 {
+                0.0
+            } else {
+                end
+            }
+        }
+    };
+
+    let mut snapshots_written = 0usize;
+    let mut resumed_from_step = None;
+    let resumed = if opts.resume {
+        let (found, rejected) =
+            checkpoint::load_latest(&out.checkpoints).map_err(io_err(&out.checkpoints))?;
+        for (p, e) in &rejected {
+            eprintln!("warning: skipping checkpoint {}: {e}", p.display());
+        }
+        match found {
+            Some((path, ck)) => {
+                if ck.scenario_sha256 != sha {
+                    return Err(RunError::ScenarioMismatch {
+                        checkpoint: path,
+                        scenario: scenario_path.display().to_string(),
+                        found: hex(&ck.scenario_sha256),
+                        expected: hex(&sha),
+                    });
+                }
+                Some(ck)
+            }
+            None => {
+                eprintln!(
+                    "note: no valid checkpoint in {}; starting from t = 0",
+                    out.checkpoints.display()
+                );
+                None
+            }
+        }
+    } else {
+        None
+    };
+
+    let (mut sim, mut next_output) = match resumed {
+        Some(ck) => {
+            let mut config = setup.solver;
+            config.h_min_m = ck.h_min_m;
+            config.h_max_m = ck.h_max_m;
+            resumed_from_step = Some(ck.step);
+            // Drop log rows written after the checkpoint; they will be written again.
+            let kept = std::fs::read_to_string(&out.log)
+                .unwrap_or_default()
+                .lines()
+                .filter(|l| {
+                    l.split(',')
+                        .next()
+                        .and_then(|s| s.parse::<u64>().ok())
+                        .is_none_or(|s| s <= ck.step)
+                })
+                .fold(String::new(), |mut acc, l| {
+                    acc.push_str(l);
+                    acc.push('\n');
+                    acc
+                });
+            let kept = if kept.is_empty() {
+                format!("{LOG_HEADER}\n")
+            } else {
+                kept
+            };
+            write_atomic(&out.log, kept.as_bytes()).map_err(io_err(&out.log))?;
+            let sim = Simulation::restore(
+                ck.particles,
+                setup.materials,
+                config,
+                ck.time_s,
+                ck.step,
+                ck.derivatives,
+            );
+            (sim, ck.next_output)
+        }
+        None => {
+            let sim = Simulation::new(setup.particles, setup.materials, setup.solver).map_err(
+                |source| RunError::Solver {
+                    source,
+                    snapshot: PathBuf::from("(none: the initial state is invalid)"),
+                },
+            )?;
+            write_atomic(&out.log, format!("{LOG_HEADER}\n").as_bytes())
+                .map_err(io_err(&out.log))?;
+            out.append_log(&log_row(&sim, None))?;
+            out.snapshot(&sim, 0)?;
+            snapshots_written += 1;
+            (sim, 1)
+        }
+    };
+    let initial = Conserved::of(&sim.particles);
+    let start_step = sim.step;
+
+    let bar = if opts.progress {
+        let b = indicatif::ProgressBar::new(1_000_000);
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:30}] {percent:>3}% ETA {eta_precise} {msg}",
+        ) {
+            b.set_style(style.progress_chars("=> "));
+        }
+        b
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+
+    let ck_steps = scenario.output.checkpoint_every_steps;
+    let ck_minutes = scenario.output.checkpoint_every_minutes;
+    let checkpointing = ck_steps.is_some() || ck_minutes.is_some();
+    let mut last_ck_wall = Instant::now();
+    let save_checkpoint = |sim: &Simulation, next_output: u64| -> Result<(), RunError> {
+        let ck = checkpoint::Checkpoint {
+            scenario_sha256: sha,
+            step: sim.step,
+            time_s: sim.time_s,
+            next_output,
+            h_min_m: sim.config.h_min_m,
+            h_max_m: sim.config.h_max_m,
+            particles: sim.particles.clone(),
+            derivatives: sim.derivatives().clone(),
+        };
+        checkpoint::write(&out.checkpoints, &ck, scenario.output.checkpoints_kept)
+            .map_err(io_err(&out.checkpoints))?;
+        Ok(())
+    };
+
+    while sim.time_s < end {
+        let target = output_time(next_output);
+        let limit = match sim.advance(target - sim.time_s) {
+            Ok(l) => l,
+            Err(source) => {
+                // A collapsing step leaves the state untouched; a non-finite state is written
+                // as it is, so the offending particle can be inspected.
+                let snapshot = out.snapshot(&sim, next_output)?;
+                bar.abandon();
+                return Err(RunError::Solver { source, snapshot });
+            }
+        };
+        if limit.limiter == Limiter::Output || sim.time_s >= target {
+            // Land exactly on the output time (no accumulated round-off in t).
+            sim.time_s = target;
+            out.snapshot(&sim, next_output)?;
+            snapshots_written += 1;
+            next_output += 1;
+            out.append_log(&log_row(&sim, Some(&limit)))?;
+        } else if sim.step % scenario.output.log_every_steps == 0 {
+            out.append_log(&log_row(&sim, Some(&limit)))?;
+        }
+        let due_steps = ck_steps.is_some_and(|n| sim.step % n == 0);
+        let due_time = ck_minutes.is_some_and(|m| last_ck_wall.elapsed().as_secs_f64() >= 60.0 * m);
+        if due_steps || due_time {
+            save_checkpoint(&sim, next_output)?;
+            last_ck_wall = Instant::now();
+        }
+        bar.set_position((sim.time_s / end * 1e6) as u64);
+        bar.set_message(format!(
+            "t = {:.4e} s  step {}  dt = {:.3e} s ({})",
+            sim.time_s, sim.step, limit.dt_s, limit.limiter
+        ));
+    }
+    bar.finish_and_clear();
+    if checkpointing {
+        save_checkpoint(&sim, next_output)?;
+    }
+
+    let wall_time_s = wall.elapsed().as_secs_f64();
+    let steps_here = sim.step - start_step;
+    let report = RunReport {
+        steps: sim.step,
+        time_s: sim.time_s,
+        particles: sim.particles.len(),
+        snapshots_written,
+        resumed_from_step,
+        wall_time_s,
+        particle_steps_per_s: steps_here as f64 * sim.particles.len() as f64
+            / wall_time_s.max(1e-9),
+        initial,
+        last: Conserved::of(&sim.particles),
+    };
+    write_summary(&opts.out_dir, scenario_path, &sha, &scenario, opts, &report)?;
+    Ok(report)
+}
+
+#[derive(serde::Serialize)]
+struct Summary<'a> {
+    provenance: Provenance,
+    run: &'a RunReport,
+    settings: &'a Scenario,
+}
+
+#[derive(serde::Serialize)]
+struct Provenance {
+    ejecta_version: &'static str,
+    git_commit: &'static str,
+    written_utc: String,
+    scenario: String,
+    scenario_sha256: String,
+    threads: usize,
+    snapshot_format: SnapshotFormat,
+}
+
+fn write_summary(
+    out_dir: &Path,
+    scenario_path: &Path,
+    sha: &[u8; 32],
+    scenario: &Scenario,
+    opts: &RunOptions,
+    report: &RunReport,
+) -> Result<(), RunError> {
+    let summary = Summary {
+        provenance: Provenance {
+            ejecta_version: crate::provenance::VERSION,
+            git_commit: crate::provenance::GIT_COMMIT,
+            written_utc: crate::provenance::now_utc_rfc3339(),
+            scenario: scenario_path.display().to_string(),
+            scenario_sha256: hex(sha),
+            threads: opts.threads,
+            snapshot_format: opts.format.unwrap_or(scenario.output.format),
+        },
+        run: report,
+        settings: scenario,
+    };
+    let path = out_dir.join("summary.toml");
+    let text = toml::to_string(&summary).map_err(|e| RunError::Io {
+        path: path.clone(),
+        source: std::io::Error::other(e.to_string()),
+    })?;
+    write_atomic(&path, text.as_bytes()).map_err(io_err(&path))
+}

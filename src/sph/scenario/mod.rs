@@ -1,0 +1,564 @@
+//! Scenario files: the TOML schema of `ejecta simulate`, its validation, and the construction of
+//! the initial particle set, material table and solver settings.
+//!
+//! Every section rejects unknown keys; errors name the file and the key (and, where the TOML
+//! parser knows it, the line).
+
+mod generators;
+mod particle_file;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+pub use generators::{BlastSpec, LatticeSpec, Region, ShockTubeSpec, TubeState};
+pub use particle_file::{FileSpec, read_particle_file};
+
+use super::derivatives::{DensityMode, RhsConfig};
+use super::eos::Eos;
+use super::integrator::{SolverConfig, TimeStepConfig, h_factor_for_neighbours};
+use super::interactions::ViscosityParams;
+use super::kernel::{Kernel, KernelKind};
+use super::material::Material;
+use super::material_table::SphMaterial;
+use super::particles::Particles;
+
+/// Snapshot file format.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SnapshotFormat {
+    /// VTK XML UnstructuredGrid (ParaView, pyvista, meshio).
+    #[default]
+    Vtu,
+    /// One row per particle with a header line.
+    Csv,
+}
+
+impl std::str::FromStr for SnapshotFormat {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "vtu" => Ok(SnapshotFormat::Vtu),
+            "csv" => Ok(SnapshotFormat::Csv),
+            _ => Err(format!(
+                "unknown snapshot format `{s}` (expected `vtu` or `csv`)"
+            )),
+        }
+    }
+}
+
+impl SnapshotFormat {
+    /// File extension without the dot.
+    pub fn extension(self) -> &'static str {
+        match self {
+            SnapshotFormat::Vtu => "vtu",
+            SnapshotFormat::Csv => "csv",
+        }
+    }
+}
+
+/// A whole scenario file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Dimension and end time.
+    pub run: RunSection,
+    /// Discretisation options.
+    #[serde(default)]
+    pub sph: SphSection,
+    /// Time-step control.
+    #[serde(default)]
+    pub time_step: TimeStepConfig,
+    /// Snapshots, log and checkpoints.
+    #[serde(default)]
+    pub output: OutputSection,
+    /// Materials by name (`[materials.<name>]`).
+    pub materials: BTreeMap<String, MaterialSpec>,
+    /// Initial conditions (`[[initial]]`), concatenated in file order.
+    pub initial: Vec<InitialCondition>,
+}
+
+/// `[run]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSection {
+    /// Number of spatial dimensions (1, 2 or 3).
+    pub dimension: usize,
+    /// Simulated end time, s.
+    pub end_time_s: f64,
+}
+
+/// `[sph]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SphSection {
+    /// Kernel family.
+    pub kernel: KernelKind,
+    /// Continuity (default) or summation density.
+    pub density: DensityMode,
+    /// Expected neighbour count that sets h = η(m/ρ)^{1/d}; default 5 (1D), 20 (2D), 60 (3D).
+    pub target_neighbours: Option<f64>,
+    /// Neighbour-count cap; exceeding it stops the run naming the particle.
+    pub max_neighbours: usize,
+    /// h never falls below this multiple of the smallest initial h.
+    pub h_min_factor: f64,
+    /// h never exceeds this multiple of the largest initial h.
+    pub h_max_factor: f64,
+}
+
+impl Default for SphSection {
+    fn default() -> Self {
+        Self {
+            kernel: KernelKind::CubicSpline,
+            density: DensityMode::Continuity,
+            target_neighbours: None,
+            max_neighbours: 512,
+            h_min_factor: 0.1,
+            h_max_factor: 10.0,
+        }
+    }
+}
+
+/// `[output]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputSection {
+    /// Snapshot format (`vtu` or `csv`); `--format` overrides it.
+    pub format: SnapshotFormat,
+    /// Simulated time between snapshots, s; without it only the initial and final states.
+    pub interval_s: Option<f64>,
+    /// A `log.csv` row every this many steps (and at every snapshot).
+    pub log_every_steps: u64,
+    /// Checkpoint every this many steps.
+    pub checkpoint_every_steps: Option<u64>,
+    /// Checkpoint when this many wall-clock minutes have passed since the last one.
+    pub checkpoint_every_minutes: Option<f64>,
+    /// Number of most recent checkpoints kept on disk.
+    pub checkpoints_kept: usize,
+}
+
+impl Default for OutputSection {
+    fn default() -> Self {
+        Self {
+            format: SnapshotFormat::Vtu,
+            interval_s: None,
+            log_every_steps: 100,
+            checkpoint_every_steps: None,
+            checkpoint_every_minutes: None,
+            checkpoints_kept: 2,
+        }
+    }
+}
+
+/// `[materials.<name>]`: a library material, an inline EOS, or a library material whose EOS is
+/// overridden; plus the artificial viscosity.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialSpec {
+    /// Built-in material name (`basalt`, `ideal-gas`, …).
+    #[serde(default)]
+    pub library: Option<String>,
+    /// Equation of state written out in full (overrides the library's).
+    #[serde(default)]
+    pub eos: Option<Eos>,
+    /// Monaghan viscosity α, β and the Balsara switch.
+    #[serde(default)]
+    pub viscosity: ViscosityParams,
+}
+
+/// One `[[initial]]` block.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "kebab-case")]
+pub enum InitialCondition {
+    /// Cubic lattice filling a region.
+    Lattice(LatticeSpec),
+    /// 1D two-state shock tube with equal-mass particles.
+    ShockTube(ShockTubeSpec),
+    /// Uniform lattice with an energy `blast_energy_j` deposited in the central particles.
+    Blast(BlastSpec),
+    /// Particles read from a csv file.
+    File(FileSpec),
+}
+
+/// A scenario could not be read, parsed or built.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    /// The file could not be read.
+    #[error("{path}: {source}")]
+    Io {
+        /// File.
+        path: PathBuf,
+        /// OS error.
+        source: std::io::Error,
+    },
+    /// TOML syntax or schema error (the message carries line, column and key).
+    #[error("{path}: {message}")]
+    Parse {
+        /// File.
+        path: PathBuf,
+        /// Parser message.
+        message: String,
+    },
+    /// A value is out of range or inconsistent.
+    #[error("{path}: key `{key}`: {message}")]
+    Invalid {
+        /// File.
+        path: PathBuf,
+        /// Dotted key path, e.g. `initial[1].spacing_m`.
+        key: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A particle file has a bad row or column.
+    #[error("{path}: row {row}, column `{column}`: {message}")]
+    ParticleFile {
+        /// Particle file.
+        path: PathBuf,
+        /// 1-based data row (0 for the header).
+        row: usize,
+        /// Column name.
+        column: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// Everything needed to start a run.
+#[derive(Clone, Debug)]
+pub struct Setup {
+    /// Initial particles.
+    pub particles: Particles,
+    /// Material table (index = `Particles::material`), in name order.
+    pub materials: Vec<SphMaterial>,
+    /// Solver settings.
+    pub solver: SolverConfig,
+}
+
+impl Scenario {
+    /// Parses scenario text; `path` is only used to name the file in errors.
+    pub fn from_toml(text: &str, path: &Path) -> Result<Self, ScenarioError> {
+        let s: Scenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
+            path: path.to_path_buf(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        s.validate(path)?;
+        Ok(s)
+    }
+
+    /// Reads and parses a scenario file.
+    pub fn load(path: &Path) -> Result<Self, ScenarioError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_toml(&text, path)
+    }
+
+    /// Target neighbour count (explicit or the per-dimension default).
+    pub fn target_neighbours(&self) -> f64 {
+        self.sph
+            .target_neighbours
+            .unwrap_or(match self.run.dimension {
+                1 => 5.0,
+                2 => 20.0,
+                _ => 60.0,
+            })
+    }
+
+    fn validate(&self, path: &Path) -> Result<(), ScenarioError> {
+        let bad = |key: &str, message: String| ScenarioError::Invalid {
+            path: path.to_path_buf(),
+            key: key.to_string(),
+            message,
+        };
+        let positive = |key: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(bad(key, format!("{v} must be finite and > 0")))
+            }
+        };
+        if !(1..=3).contains(&self.run.dimension) {
+            return Err(bad(
+                "run.dimension",
+                format!("{} must be 1, 2 or 3", self.run.dimension),
+            ));
+        }
+        positive("run.end_time_s", self.run.end_time_s)?;
+        if let Some(t) = self.sph.target_neighbours {
+            positive("sph.target_neighbours", t)?;
+        }
+        if self.sph.max_neighbours == 0 {
+            return Err(bad("sph.max_neighbours", "must be ≥ 1".into()));
+        }
+        positive("sph.h_min_factor", self.sph.h_min_factor)?;
+        positive("sph.h_max_factor", self.sph.h_max_factor)?;
+        if self.sph.h_min_factor > 1.0 || self.sph.h_max_factor < 1.0 {
+            return Err(bad(
+                "sph.h_min_factor",
+                "need h_min_factor ≤ 1 ≤ h_max_factor".into(),
+            ));
+        }
+        let ts = &self.time_step;
+        positive("time_step.cfl", ts.cfl)?;
+        positive("time_step.acceleration_factor", ts.acceleration_factor)?;
+        positive("time_step.max_relative_change", ts.max_relative_change)?;
+        positive("time_step.dt_min_s", ts.dt_min_s)?;
+        if let Some(v) = ts.dt_max_s {
+            positive("time_step.dt_max_s", v)?;
+        }
+        if let Some(v) = self.output.interval_s {
+            positive("output.interval_s", v)?;
+        }
+        if self.output.log_every_steps == 0 {
+            return Err(bad("output.log_every_steps", "must be ≥ 1".into()));
+        }
+        if self.output.checkpoint_every_steps == Some(0) {
+            return Err(bad("output.checkpoint_every_steps", "must be ≥ 1".into()));
+        }
+        if let Some(v) = self.output.checkpoint_every_minutes {
+            positive("output.checkpoint_every_minutes", v)?;
+        }
+        if self.output.checkpoints_kept == 0 {
+            return Err(bad("output.checkpoints_kept", "must be ≥ 1".into()));
+        }
+        if self.materials.len() > u16::MAX as usize {
+            return Err(bad("materials", "too many materials".into()));
+        }
+        for (name, m) in &self.materials {
+            let key = format!("materials.{name}");
+            if m.library.is_none() && m.eos.is_none() {
+                return Err(bad(
+                    &key,
+                    "needs `library = \"…\"` or an `eos` table".into(),
+                ));
+            }
+            if let Some(lib) = &m.library {
+                Material::builtin(lib)
+                    .map_err(|e| bad(&format!("{key}.library"), e.to_string()))?;
+            }
+            if let Some(eos) = &m.eos {
+                eos.validate()
+                    .map_err(|e| bad(&format!("{key}.eos"), e.to_string()))?;
+            }
+            let v = &m.viscosity;
+            if !(v.alpha.is_finite() && v.alpha >= 0.0) {
+                return Err(bad(&format!("{key}.viscosity.alpha"), "must be ≥ 0".into()));
+            }
+            if !(v.beta.is_finite() && v.beta >= 0.0) {
+                return Err(bad(&format!("{key}.viscosity.beta"), "must be ≥ 0".into()));
+            }
+        }
+        if self.initial.is_empty() {
+            return Err(bad(
+                "initial",
+                "at least one [[initial]] block is needed".into(),
+            ));
+        }
+        for (k, ic) in self.initial.iter().enumerate() {
+            let prefix = format!("initial[{k}]");
+            let material = match ic {
+                InitialCondition::Lattice(s) => &s.material,
+                InitialCondition::ShockTube(s) => &s.material,
+                InitialCondition::Blast(s) => &s.material,
+                InitialCondition::File(s) => &s.material,
+            };
+            if !self.materials.contains_key(material) {
+                return Err(bad(
+                    &format!("{prefix}.material"),
+                    format!(
+                        "`{material}` is not defined under [materials] (defined: {})",
+                        self.materials
+                            .keys()
+                            .cloned()
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                ));
+            }
+            match ic {
+                InitialCondition::Lattice(s) => s.validate(&prefix, self.run.dimension),
+                InitialCondition::ShockTube(s) => s.validate(&prefix, self.run.dimension),
+                InitialCondition::Blast(s) => s.validate(&prefix, self.run.dimension),
+                InitialCondition::File(_) => Ok(()),
+            }
+            .map_err(|(key, message)| bad(&key, message))?;
+        }
+        Ok(())
+    }
+
+    /// Builds particles, material table and solver settings. `base_dir` resolves relative
+    /// particle-file paths (the scenario file's folder).
+    pub fn build(&self, path: &Path, base_dir: &Path) -> Result<Setup, ScenarioError> {
+        let dim = self.run.dimension;
+        let h_factor = h_factor_for_neighbours(self.target_neighbours(), dim);
+        let names: Vec<&String> = self.materials.keys().collect();
+        let mut materials = Vec::with_capacity(names.len());
+        for (name, spec) in &self.materials {
+            let eos = match (&spec.eos, &spec.library) {
+                (Some(e), _) => e.clone(),
+                (None, Some(lib)) => {
+                    Material::builtin(lib)
+                        .map_err(|e| ScenarioError::Invalid {
+                            path: path.to_path_buf(),
+                            key: format!("materials.{name}.library"),
+                            message: e.to_string(),
+                        })?
+                        .eos
+                }
+                (None, None) => {
+                    return Err(ScenarioError::Invalid {
+                        path: path.to_path_buf(),
+                        key: format!("materials.{name}"),
+                        message: "needs `library = \"…\"` or an `eos` table".into(),
+                    });
+                }
+            };
+            materials.push(SphMaterial {
+                name: name.clone(),
+                eos,
+                viscosity: spec.viscosity,
+            });
+        }
+        let index_of = |m: &str| names.iter().position(|n| n.as_str() == m).unwrap_or(0) as u16;
+        let mut particles = Particles::default();
+        for (k, ic) in self.initial.iter().enumerate() {
+            let block = match ic {
+                InitialCondition::Lattice(s) => s.generate(dim, h_factor, index_of(&s.material)),
+                InitialCondition::ShockTube(s) => s.generate(h_factor, index_of(&s.material)),
+                InitialCondition::Blast(s) => s.generate(dim, h_factor, index_of(&s.material)),
+                InitialCondition::File(s) => {
+                    let p = if s.path.is_absolute() {
+                        s.path.clone()
+                    } else {
+                        base_dir.join(&s.path)
+                    };
+                    read_particle_file(&p, dim, h_factor, index_of(&s.material))
+                        .map_err(generators::GenError::File)
+                }
+            }
+            .map_err(|e| match e {
+                generators::GenError::Invalid(key, message) => ScenarioError::Invalid {
+                    path: path.to_path_buf(),
+                    key: format!("initial[{k}].{key}"),
+                    message,
+                },
+                generators::GenError::File(err) => err,
+            })?;
+            if block.is_empty() {
+                return Err(ScenarioError::Invalid {
+                    path: path.to_path_buf(),
+                    key: format!("initial[{k}]"),
+                    message: "generates no particles (region smaller than the spacing?)".into(),
+                });
+            }
+            particles.extend(&block);
+        }
+        let h_lo = particles
+            .smoothing_length_m
+            .iter()
+            .fold(f64::INFINITY, |a, &b| a.min(b));
+        let h_hi = particles
+            .smoothing_length_m
+            .iter()
+            .fold(0.0f64, |a, &b| a.max(b));
+        let solver = SolverConfig {
+            rhs: RhsConfig {
+                kernel: Kernel::new(self.sph.kernel, dim),
+                density_mode: self.sph.density,
+                max_neighbours: self.sph.max_neighbours,
+            },
+            time_step: self.time_step,
+            h_factor,
+            h_min_m: self.sph.h_min_factor * h_lo,
+            h_max_m: self.sph.h_max_factor * h_hi,
+        };
+        Ok(Setup {
+            particles,
+            materials,
+            solver,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SOD: &str = r#"
+[run]
+dimension = 1
+end_time_s = 0.2
+
+[materials.gas]
+eos = { type = "ideal-gas", gamma = 1.4 }
+
+[[initial]]
+type = "shock-tube"
+material = "gas"
+x_min_m = -0.5
+x_interface_m = 0.5
+x_max_m = 1.5
+particles_left = 100
+left = { density_kgm3 = 1.0, internal_energy_jkg = 2.5 }
+right = { density_kgm3 = 0.125, internal_energy_jkg = 2.0 }
+"#;
+
+    #[test]
+    fn sod_builds_with_equal_masses() {
+        let s = Scenario::from_toml(SOD, Path::new("sod.toml")).unwrap();
+        let setup = s.build(Path::new("sod.toml"), Path::new(".")).unwrap();
+        let p = &setup.particles;
+        // 100 left particles, right spacing 8× → 1.0/0.08 = 12.5 → 12 full cells of spacing 0.08.
+        assert_eq!(p.len(), 112);
+        assert!(p.mass_kg.iter().all(|&m| (m - 0.01).abs() < 1e-15));
+        assert_eq!(setup.materials[0].name, "gas");
+    }
+
+    #[test]
+    fn errors_name_file_line_and_key() {
+        let text = SOD.replace("end_time_s = 0.2", "end_time_s = 0.2\nend_tme = 3");
+        let e = Scenario::from_toml(&text, Path::new("x/sod.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("x/sod.toml:"), "{e}");
+        assert!(e.contains("end_tme") && e.contains("line 5"), "{e}");
+
+        let text = SOD.replace("material = \"gas\"", "material = \"air\"");
+        let e = Scenario::from_toml(&text, Path::new("s.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("initial[0].material") && e.contains("`air`"),
+            "{e}"
+        );
+
+        let text = SOD.replace("dimension = 1", "dimension = 3");
+        let e = Scenario::from_toml(&text, Path::new("s.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("initial[0]") && e.contains("1D"), "{e}");
+
+        let text = SOD.replace("gamma = 1.4", "gamma = 0.9");
+        let e = Scenario::from_toml(&text, Path::new("s.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("materials.gas.eos") && e.contains("gamma"),
+            "{e}"
+        );
+
+        let text = SOD.replace(
+            "eos = { type = \"ideal-gas\", gamma = 1.4 }",
+            "library = \"air\"",
+        );
+        let e = Scenario::from_toml(&text, Path::new("s.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("materials.gas.library") && e.contains("unknown material"),
+            "{e}"
+        );
+    }
+}

@@ -1,0 +1,116 @@
+//! Helpers shared by the integration tests: run the binary, make synthetic training tables.
+
+#![allow(dead_code)] // each test binary uses a different subset
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+/// Runs the `ejecta` binary with `args` in `dir`.
+pub fn ejecta(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_ejecta"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the ejecta binary runs")
+}
+
+/// Asserts success and returns stdout.
+pub fn ok(out: &Output) -> String {
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.success(),
+        "ejecta failed\nstdout:\n{stdout}\nstderr:\n{stderr}"
+    );
+    stdout
+}
+
+/// Asserts a clean failure (non-zero exit, no panic) and returns stderr.
+pub fn fails(out: &Output) -> String {
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!out.status.success(), "expected failure, stderr:\n{stderr}");
+    assert!(!stderr.contains("panicked"), "panicked:\n{stderr}");
+    assert_eq!(out.status.code(), Some(1), "exit code, stderr:\n{stderr}");
+    stderr
+}
+
+/// Deterministic pseudo-random numbers in [0, 1) (SplitMix64), so tables are reproducible.
+pub struct Rng(u64);
+
+impl Rng {
+    /// A generator from a seed.
+    pub fn new(seed: u64) -> Self {
+        Rng(seed)
+    }
+    /// Next uniform in [0, 1).
+    pub fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// The DART input columns and their ranges (Raducan et al. 2024, Table 1).
+pub const INPUTS: [(&str, f64, f64); 5] = [
+    ("cohesion_pa", 0.0, 500.0),
+    ("friction", 0.4, 0.7),
+    ("porosity", 0.35, 0.65),
+    ("boulder_fraction", 0.0, 0.5),
+    ("grain_density_kgm3", 3200.0, 3500.0),
+];
+
+/// A smooth stand-in for the SPH outputs, stated here so the tests know the truth:
+/// β = 1 + 2.5·exp(−c/150)·(1 − φ)/0.55·(1.2 − f)·(1 − 0.6 b²), cone = 150 − 0.05 c − 20 b,
+/// ejecta mass = 2e7·exp(−c/100)·(1 + φ) kg, with c = cohesion, f = friction, φ = porosity,
+/// b = boulder fraction.
+pub fn outputs(x: &[f64]) -> [f64; 3] {
+    let (c, f, phi, b) = (x[0], x[1], x[2], x[3]);
+    let beta =
+        1.0 + 2.5 * (-c / 150.0).exp() * (1.0 - phi) / 0.55 * (1.2 - f) * (1.0 - 0.6 * b * b);
+    let cone = 150.0 - 0.05 * c - 20.0 * b;
+    let mass = 2e7 * (-c / 100.0).exp() * (1.0 + phi);
+    [beta, cone, mass]
+}
+
+/// A training table of `n` runs at Latin-hypercube points of the DART box (cohesion stratified in
+/// log10(Y0 + 1)), with a `beta_sd` column.
+pub fn dart_like_table(n: usize, seed: u64) -> String {
+    let mut rng = Rng::new(seed);
+    let mut s = String::from(
+        "id,cohesion_pa,friction,porosity,boulder_fraction,grain_density_kgm3,beta,beta_sd,cone_angle_deg,ejecta_mass_kg,status\n",
+    );
+    // Latin hypercube: each column a shuffled set of strata.
+    let cols: Vec<Vec<f64>> = INPUTS
+        .iter()
+        .map(|&(_, lo, hi)| {
+            let mut strata: Vec<usize> = (0..n).collect();
+            for i in (1..n).rev() {
+                let j = (rng.next() * (i + 1) as f64) as usize;
+                strata.swap(i, j);
+            }
+            strata
+                .iter()
+                .map(|&k| (k as f64 + rng.next()) / n as f64)
+                .map(|u| {
+                    if lo == 0.0 && hi == 500.0 {
+                        // cohesion: designed in log10(Y0 + 1 Pa), as the DART campaign does
+                        10f64.powf(u * 501f64.log10()) - 1.0
+                    } else {
+                        lo + (hi - lo) * u
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    for i in 0..n {
+        let x: Vec<f64> = cols.iter().map(|c| c[i]).collect();
+        let [beta, cone, mass] = outputs(&x);
+        s.push_str(&format!(
+            "run{i:03},{},{},{},{},{},{beta},0.01,{cone},{mass},ok\n",
+            x[0], x[1], x[2], x[3], x[4]
+        ));
+    }
+    s
+}

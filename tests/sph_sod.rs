@@ -1,0 +1,143 @@
+//! Sod shock tube (validation.md §1) against the exact Riemann solution.
+
+use std::path::Path;
+
+use ejecta::sph::exact::{GasState, RiemannSolution};
+use ejecta::sph::integrator::Simulation;
+use ejecta::sph::scenario::Scenario;
+
+fn scenario(particles_left: usize, extra: &str) -> String {
+    format!(
+        r#"
+[run]
+dimension = 1
+end_time_s = 0.2
+
+[sph]
+{extra}
+
+[materials.gas]
+eos = {{ type = "ideal-gas", gamma = 1.4 }}
+
+[[initial]]
+type = "shock-tube"
+material = "gas"
+x_min_m = -0.5
+x_interface_m = 0.5
+x_max_m = 1.5
+particles_left = {particles_left}
+left = {{ density_kgm3 = 1.0, internal_energy_jkg = 2.5 }}
+right = {{ density_kgm3 = 0.125, internal_energy_jkg = 2.0 }}
+"#
+    )
+}
+
+/// Runs to t = 0.2 and returns (x, ρ, P, v) sorted by x.
+fn run(particles_left: usize, extra: &str) -> Vec<(f64, f64, f64, f64)> {
+    let s = Scenario::from_toml(&scenario(particles_left, extra), Path::new("sod")).unwrap();
+    let setup = s.build(Path::new("sod"), Path::new(".")).unwrap();
+    let mut sim = Simulation::new(setup.particles, setup.materials, setup.solver).unwrap();
+    while sim.time_s < 0.2 {
+        let left = 0.2 - sim.time_s;
+        sim.advance(left).unwrap();
+    }
+    let p = &sim.particles;
+    let mut rows: Vec<_> = (0..p.len())
+        .map(|i| {
+            (
+                p.position_m[i][0],
+                p.density_kgm3[i],
+                p.pressure_pa[i],
+                p.velocity_ms[i][0],
+            )
+        })
+        .collect();
+    rows.sort_by(|a, b| a.0.total_cmp(&b.0));
+    rows
+}
+
+fn exact() -> RiemannSolution {
+    RiemannSolution::solve(
+        GasState {
+            density: 1.0,
+            velocity: 0.0,
+            pressure: 1.0,
+        },
+        GasState {
+            density: 0.125,
+            velocity: 0.0,
+            pressure: 0.1,
+        },
+        1.4,
+    )
+    .unwrap()
+}
+
+/// L1 norm of ρ − ρ_exact over [0, 1] (trapezoid over particles, which sample the line).
+fn l1_density(rows: &[(f64, f64, f64, f64)], ex: &RiemannSolution) -> f64 {
+    let pts: Vec<(f64, f64)> = rows
+        .iter()
+        .filter(|r| (0.0..=1.0).contains(&r.0))
+        .map(|r| (r.0, (r.1 - ex.sample((r.0 - 0.5) / 0.2).density).abs()))
+        .collect();
+    pts.windows(2)
+        .map(|w| 0.5 * (w[0].1 + w[1].1) * (w[1].0 - w[0].0))
+        .sum()
+}
+
+/// Rightmost x where ρ crosses `level` going down left to right, inside (lo, hi).
+fn crossing(rows: &[(f64, f64, f64, f64)], level: f64, lo: f64, hi: f64) -> f64 {
+    let mut found = f64::NAN;
+    for w in rows.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        if a.0 > lo && b.0 < hi && a.1 >= level && b.1 < level {
+            found = a.0 + (a.1 - level) / (a.1 - b.1) * (b.0 - a.0);
+        }
+    }
+    found
+}
+
+#[test]
+fn sod_matches_exact_riemann_solution() {
+    let extra = std::env::var("SOD_EXTRA")
+        .unwrap_or_default()
+        .replace(';', "\n");
+    let n: usize = std::env::var("SOD_N")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(800);
+    let ex = exact();
+    let rows = run(n, &extra);
+    let l1 = l1_density(&rows, &ex);
+    let rho_l = ex.star_density(true);
+    let rho_r = ex.star_density(false);
+    let shock = crossing(&rows, 0.5 * (rho_r + 0.125), 0.75, 0.95);
+    let contact = crossing(&rows, 0.5 * (rho_l + rho_r), 0.6, 0.78);
+    let shock_exact = 0.5 + ex.right_wave_speed() * 0.2;
+    let contact_exact = 0.5 + ex.u_star * 0.2;
+    // Plateau between contact and shock: p and u within 1 % of p*, u* (validation.md gate).
+    let plateau: Vec<_> = rows
+        .iter()
+        .filter(|r| r.0 > contact_exact + 0.03 && r.0 < shock_exact - 0.03)
+        .collect();
+    let p_mean = plateau.iter().map(|r| r.2).sum::<f64>() / plateau.len() as f64;
+    let u_mean = plateau.iter().map(|r| r.3).sum::<f64>() / plateau.len() as f64;
+    eprintln!(
+        "N_left=800: L1(ρ) = {l1:.5}, shock {shock:.5} (exact {shock_exact:.5}), contact \
+         {contact:.5} (exact {contact_exact:.5}), plateau p {p_mean:.5} u {u_mean:.5}"
+    );
+    assert!((shock / shock_exact - 1.0).abs() < 0.02, "shock at {shock}");
+    assert!(
+        (contact / contact_exact - 1.0).abs() < 0.02,
+        "contact at {contact}"
+    );
+    assert!(
+        (p_mean / ex.p_star - 1.0).abs() < 0.01,
+        "plateau p = {p_mean}"
+    );
+    assert!(
+        (u_mean / ex.u_star - 1.0).abs() < 0.01,
+        "plateau u = {u_mean}"
+    );
+    assert!(l1 < 0.006, "L1 = {l1}");
+}
