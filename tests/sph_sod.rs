@@ -97,18 +97,22 @@ fn crossing(rows: &[(f64, f64, f64, f64)], level: f64, lo: f64, hi: f64) -> f64 
     found
 }
 
+/// The gates of validation.md §1 at N_left = 800 (≈ 0.7 s in release), plus first-order
+/// convergence of the L1 density error over N_left = 200, 400, 800.
+///
+/// L1 bound: at a discontinuity SPH smears the jump over ~2 h, so L1 ≈ Σ|Δρ|·w with the jumps
+/// of the contact and the shock (0.16 + 0.14) and w ≈ 2h = 4Δx_L = 0.005 at N_left = 800,
+/// i.e. ≈ 1.5·10⁻³, plus the rounded rarefaction corners. Measured: 3.7·10⁻³ (and 1.27·10⁻²,
+/// 7.2·10⁻³, 1.9·10⁻³ at 200, 400, 1600: order ≈ 0.9). The bound 5·10⁻³ leaves ≈ 35 % margin
+/// and fails for any loss of resolution or a wrong wave speed (a 2 % shock error alone adds
+/// 0.14 × 0.017 ≈ 2.4·10⁻³).
 #[test]
 fn sod_matches_exact_riemann_solution() {
-    let extra = std::env::var("SOD_EXTRA")
-        .unwrap_or_default()
-        .replace(';', "\n");
-    let n: usize = std::env::var("SOD_N")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(800);
     let ex = exact();
-    let rows = run(n, &extra);
-    let l1 = l1_density(&rows, &ex);
+    let extra = "density = \"summation\"";
+    let l1: Vec<f64> = [200, 400].iter().map(|&n| l1_density(&run(n, extra), &ex)).collect();
+    let rows = run(800, extra);
+    let l1_800 = l1_density(&rows, &ex);
     let rho_l = ex.star_density(true);
     let rho_r = ex.star_density(false);
     let shock = crossing(&rows, 0.5 * (rho_r + 0.125), 0.75, 0.95);
@@ -122,22 +126,19 @@ fn sod_matches_exact_riemann_solution() {
         .collect();
     let p_mean = plateau.iter().map(|r| r.2).sum::<f64>() / plateau.len() as f64;
     let u_mean = plateau.iter().map(|r| r.3).sum::<f64>() / plateau.len() as f64;
+    let order = (l1[0] / l1_800).log2() / 2.0;
     eprintln!(
-        "N_left=800: L1(ρ) = {l1:.5}, shock {shock:.5} (exact {shock_exact:.5}), contact \
-         {contact:.5} (exact {contact_exact:.5}), plateau p {p_mean:.5} u {u_mean:.5}"
+        "L1(ρ) = {:.5} {:.5} {l1_800:.5} (order {order:.2}); shock {shock:.5} (exact \
+         {shock_exact:.5}), contact {contact:.5} (exact {contact_exact:.5}), plateau p \
+         {p_mean:.5} u {u_mean:.5}",
+        l1[0], l1[1]
     );
     assert!((shock / shock_exact - 1.0).abs() < 0.02, "shock at {shock}");
-    assert!(
-        (contact / contact_exact - 1.0).abs() < 0.02,
-        "contact at {contact}"
-    );
-    assert!(
-        (p_mean / ex.p_star - 1.0).abs() < 0.01,
-        "plateau p = {p_mean}"
-    );
-    assert!(
-        (u_mean / ex.u_star - 1.0).abs() < 0.01,
-        "plateau u = {u_mean}"
-    );
-    assert!(l1 < 0.006, "L1 = {l1}");
+    assert!((contact / contact_exact - 1.0).abs() < 0.02, "contact at {contact}");
+    assert!(plateau.len() > 20);
+    assert!((p_mean / ex.p_star - 1.0).abs() < 0.01, "plateau p = {p_mean}");
+    assert!((u_mean / ex.u_star - 1.0).abs() < 0.01, "plateau u = {u_mean}");
+    assert!(l1_800 < 5e-3, "L1 = {l1_800}");
+    assert!(l1[0] > l1[1] && l1[1] > l1_800, "L1 must fall with N: {l1:?} {l1_800}");
+    assert!(order >= 0.8, "L1 convergence order {order} < 0.8");
 }

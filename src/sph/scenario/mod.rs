@@ -97,7 +97,7 @@ pub struct SphSection {
     pub kernel: KernelKind,
     /// Continuity (default) or summation density.
     pub density: DensityMode,
-    /// Expected neighbour count that sets h = η(m/ρ)^{1/d}; default 5 (1D), 20 (2D), 60 (3D).
+    /// Expected neighbour count that sets h = η(m/ρ)^{1/d}; default 8 (1D), 20 (2D), 60 (3D).
     pub target_neighbours: Option<f64>,
     /// Neighbour-count cap; exceeding it stops the run naming the particle.
     pub max_neighbours: usize,
@@ -260,7 +260,7 @@ impl Scenario {
         self.sph
             .target_neighbours
             .unwrap_or(match self.run.dimension {
-                1 => 5.0,
+                1 => 8.0,
                 2 => 20.0,
                 _ => 60.0,
             })
