@@ -5,6 +5,7 @@
 //! and MCMC layers live in the `surrogates` and `inference` crates.
 
 pub mod cli;
+pub mod diagnostics;
 pub mod invert;
 pub mod plot;
 pub mod provenance;

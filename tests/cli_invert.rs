@@ -75,12 +75,26 @@ sigma = 0.3e7
 
 fn setup(dir: &Path) {
     fs::write(dir.join("runs.csv"), dart_like_table(50, 11)).unwrap();
-    ok(&ejecta(dir, &["train", "--runs", "runs.csv", "--out", "model.json", "--starts", "10"]));
+    ok(&ejecta(
+        dir,
+        &[
+            "train",
+            "--runs",
+            "runs.csv",
+            "--out",
+            "model.json",
+            "--starts",
+            "10",
+        ],
+    ));
     fs::write(dir.join("obs.toml"), OBS).unwrap();
 }
 
 fn without_comments(s: &str) -> String {
-    s.lines().filter(|l| !l.starts_with('#')).collect::<Vec<_>>().join("\n")
+    s.lines()
+        .filter(|l| !l.starts_with('#'))
+        .collect::<Vec<_>>()
+        .join("\n")
 }
 
 #[test]
@@ -91,17 +105,48 @@ fn invert_writes_outputs_identically_on_one_and_two_threads() {
     let run = |threads: &str, out: &str| {
         ok(&ejecta(
             d,
-            &["invert", "--obs", "obs.toml", "--out", out, "--walkers", "16", "--steps", "600", "--seed", "5", "--threads", threads, "--quiet"],
+            &[
+                "invert",
+                "--obs",
+                "obs.toml",
+                "--out",
+                out,
+                "--walkers",
+                "16",
+                "--steps",
+                "600",
+                "--seed",
+                "5",
+                "--threads",
+                threads,
+                "--quiet",
+            ],
         ))
     };
     let stdout = run("1", "r1");
     run("2", "r2");
     let p1 = fs::read_to_string(d.join("r1/posterior.csv")).unwrap();
     let p2 = fs::read_to_string(d.join("r2/posterior.csv")).unwrap();
-    assert_eq!(without_comments(&p1), without_comments(&p2), "posterior differs between 1 and 2 threads");
+    assert_eq!(
+        without_comments(&p1),
+        without_comments(&p2),
+        "posterior differs between 1 and 2 threads"
+    );
     let header = p1.lines().find(|l| !l.starts_with('#')).unwrap();
-    for col in ["cohesion_pa", "volume_m3", "beta", "bulk_density_kgm3", "mass_kg", "delta_v_along_track_mps", "log_likelihood", "log_posterior"] {
-        assert!(header.split(',').any(|c| c == col), "posterior.csv lacks {col}: {header}");
+    for col in [
+        "cohesion_pa",
+        "volume_m3",
+        "beta",
+        "bulk_density_kgm3",
+        "mass_kg",
+        "delta_v_along_track_mps",
+        "log_likelihood",
+        "log_posterior",
+    ] {
+        assert!(
+            header.split(',').any(|c| c == col),
+            "posterior.csv lacks {col}: {header}"
+        );
     }
     assert!(p1.starts_with("# ejecta"), "no provenance line");
     let summary: serde_json::Value =
@@ -110,7 +155,10 @@ fn invert_writes_outputs_identically_on_one_and_two_threads() {
     assert_eq!(summary["observation_sha256"].as_str().unwrap().len(), 64);
     let q = summary["quantities"].as_array().unwrap();
     let bulk = q.iter().find(|x| x["name"] == "bulk_density_kgm3").unwrap();
-    for key in ["mean", "sd", "median", "q2_5", "q16", "q84", "q97_5", "hpd68", "hpd95", "r_hat", "ess_bulk", "ess_tail"] {
+    for key in [
+        "mean", "sd", "median", "q2_5", "q16", "q84", "q97_5", "hpd68", "hpd95", "r_hat",
+        "ess_bulk", "ess_tail",
+    ] {
         assert!(!bulk[key].is_null(), "summary lacks {key}");
     }
     // The bulk density of every sample follows the stated formula from its parameters.
@@ -118,22 +166,53 @@ fn invert_writes_outputs_identically_on_one_and_two_threads() {
     let at = |n: &str| cols.iter().position(|c| *c == n).unwrap();
     for line in p1.lines().filter(|l| !l.starts_with('#')).skip(1).take(50) {
         let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
-        let (g, phi, b) = (v[at("grain_density_kgm3")], v[at("porosity")], v[at("boulder_fraction")]);
+        let (g, phi, b) = (
+            v[at("grain_density_kgm3")],
+            v[at("porosity")],
+            v[at("boulder_fraction")],
+        );
         let rho = g * (0.9 * b + (1.0 - phi) * (1.0 - b));
         assert!((v[at("bulk_density_kgm3")] - rho).abs() < 1e-9 * rho);
     }
     for f in ["corner.png", "trace.png"] {
-        assert_eq!(&fs::read(d.join("r1").join(f)).unwrap()[1..4], b"PNG", "{f}");
+        assert_eq!(
+            &fs::read(d.join("r1").join(f)).unwrap()[1..4],
+            b"PNG",
+            "{f}"
+        );
     }
     assert!(stdout.contains("bulk_density_kgm3"), "{stdout}");
 
     // plot corner on the written posterior, with an overlay and a truth marker.
     ok(&ejecta(
         d,
-        &["plot", "corner", "r1/posterior.csv", "--columns", "cohesion_pa,friction,bulk_density_kgm3", "--truth", "friction=0.55", "--overlay", "r2/posterior.csv", "--out", "c.png"],
+        &[
+            "plot",
+            "corner",
+            "r1/posterior.csv",
+            "--columns",
+            "cohesion_pa,friction,bulk_density_kgm3",
+            "--truth",
+            "friction=0.55",
+            "--overlay",
+            "r2/posterior.csv",
+            "--out",
+            "c.png",
+        ],
     ));
     assert_eq!(&fs::read(d.join("c.png")).unwrap()[1..4], b"PNG");
-    let err = fails(&ejecta(d, &["plot", "corner", "r1/posterior.csv", "--columns", "nope", "--out", "c.png"]));
+    let err = fails(&ejecta(
+        d,
+        &[
+            "plot",
+            "corner",
+            "r1/posterior.csv",
+            "--columns",
+            "nope",
+            "--out",
+            "c.png",
+        ],
+    ));
     assert!(err.contains("no column `nope`"), "{err}");
 }
 
@@ -145,23 +224,68 @@ fn bad_observation_files_name_file_line_and_key() {
     // 1-based line of the first occurrence of `needle` in OBS.
     let line = |needle: &str| OBS[..OBS.find(needle).unwrap()].matches('\n').count() + 1;
     let cases: Vec<(String, String)> = vec![
-        (OBS.replace("sigma = 4.0", "sigma = -4.0"), format!("obs.toml:{}: key `observations[2].sigma`", line("sigma = 4.0"))),
-        (OBS.replace("max = 0.7", "max = 0.4"), format!("obs.toml:{}: key `parameters.friction.max`", line("max = 0.7"))),
         (
-            OBS.replace("quantity = \"cone_angle_deg\"", "quantity = \"cone_angle_hst\""),
-            format!("obs.toml:{}: key `observations[2].quantity`: unknown quantity `cone_angle_hst`", line("quantity = \"cone_angle_deg\"")),
+            OBS.replace("sigma = 4.0", "sigma = -4.0"),
+            format!(
+                "obs.toml:{}: key `observations[2].sigma`",
+                line("sigma = 4.0")
+            ),
         ),
-        (OBS.replace("[parameters.friction]\nprior = \"uniform\"\nmin = 0.4\nmax = 0.7\n", ""), "surrogate input `friction` has no prior".into()),
-        (OBS.replace("sd = 0.18e6", "sd = 0.18e6\nsdd = 1.0"), format!("line {}", line("sd = 0.18e6") + 1)),
-        (OBS.replace("value = 140.0", "value = \"high\""), format!("line {}", line("value = 140.0"))),
-        (OBS.replace("sd = 0.18e6\n", ""), "key `nuisance.volume_m3.sd`: missing".into()),
-        (OBS.replace("path = \"model.json\"", "path = \"missing.json\""), "does not exist".into()),
-        (OBS.replace("path = \"model.json\"", "path = \"runs.csv\""), "cannot load surrogate".into()),
+        (
+            OBS.replace("max = 0.7", "max = 0.4"),
+            format!(
+                "obs.toml:{}: key `parameters.friction.max`",
+                line("max = 0.7")
+            ),
+        ),
+        (
+            OBS.replace(
+                "quantity = \"cone_angle_deg\"",
+                "quantity = \"cone_angle_hst\"",
+            ),
+            format!(
+                "obs.toml:{}: key `observations[2].quantity`: unknown quantity `cone_angle_hst`",
+                line("quantity = \"cone_angle_deg\"")
+            ),
+        ),
+        (
+            OBS.replace(
+                "[parameters.friction]\nprior = \"uniform\"\nmin = 0.4\nmax = 0.7\n",
+                "",
+            ),
+            "surrogate input `friction` has no prior".into(),
+        ),
+        (
+            OBS.replace("sd = 0.18e6", "sd = 0.18e6\nsdd = 1.0"),
+            format!("line {}", line("sd = 0.18e6") + 1),
+        ),
+        (
+            OBS.replace("value = 140.0", "value = \"high\""),
+            format!("line {}", line("value = 140.0")),
+        ),
+        (
+            OBS.replace("sd = 0.18e6\n", ""),
+            "key `nuisance.volume_m3.sd`: missing".into(),
+        ),
+        (
+            OBS.replace("path = \"model.json\"", "path = \"missing.json\""),
+            "does not exist".into(),
+        ),
+        (
+            OBS.replace("path = \"model.json\"", "path = \"runs.csv\""),
+            "cannot load surrogate".into(),
+        ),
     ];
     for (i, (text, want)) in cases.iter().enumerate() {
         fs::write(d.join("obs.toml"), text).unwrap();
-        let err = fails(&ejecta(d, &["invert", "--obs", "obs.toml", "--quiet", "--steps", "10"]));
-        assert!(err.contains(want.as_str()), "case {i}: want `{want}` in:\n{err}");
+        let err = fails(&ejecta(
+            d,
+            &["invert", "--obs", "obs.toml", "--quiet", "--steps", "10"],
+        ));
+        assert!(
+            err.contains(want.as_str()),
+            "case {i}: want `{want}` in:\n{err}"
+        );
     }
 }
 
@@ -170,7 +294,10 @@ fn shipped_dart_file_parses_and_names_the_missing_surrogate() {
     let dir = tempfile::tempdir().unwrap();
     let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/dart.toml");
     fs::copy(&src, dir.path().join("dart.toml")).unwrap();
-    let err = fails(&ejecta(dir.path(), &["invert", "--obs", "dart.toml", "--quiet"]));
+    let err = fails(&ejecta(
+        dir.path(),
+        &["invert", "--obs", "dart.toml", "--quiet"],
+    ));
     assert!(err.contains("surrogates/dart.json does not exist"), "{err}");
     assert!(err.contains("ejecta train"), "{err}");
 }

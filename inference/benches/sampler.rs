@@ -29,10 +29,10 @@ fn run(walkers: usize, steps: usize, checks: bool) -> inference::Chain {
     let config = SamplerConfig {
         n_walkers: walkers,
         max_steps: steps,
-        // With checks on but an unreachable τ multiple, the run goes the full length while paying
+        // With checks on but an unreachable τ stability, the run goes the full length while paying
         // for the convergence checks on their normal schedule.
         stop_when_converged: checks,
-        tau_multiple: if checks { 1e9 } else { 50.0 },
+        tau_rel_tol: 0.0,
         seed: 1,
         ..SamplerConfig::default()
     };
@@ -52,6 +52,12 @@ fn bench(c: &mut Criterion) {
     g.throughput(Throughput::Elements((walkers * steps) as u64));
     g.bench_function("proposals_only", |b| b.iter(|| run(walkers, steps, false)));
     g.bench_function("with_tau_checks", |b| b.iter(|| run(walkers, steps, true)));
+    g.finish();
+    // The performance target's run length: 64 walkers × 10 000 steps.
+    let mut g = c.benchmark_group("ensemble_64x10000_5d");
+    g.sample_size(10);
+    g.throughput(Throughput::Elements((walkers * 10_000) as u64));
+    g.bench_function("with_tau_checks", |b| b.iter(|| run(walkers, 10_000, true)));
     g.finish();
 }
 

@@ -24,25 +24,34 @@ pub fn integrated_time(chains: &[Vec<f64>], c: f64) -> f64 {
 
 /// [`integrated_time`] on borrowed series.
 pub fn integrated_time_of(chains: &[&[f64]], c: f64) -> f64 {
-    if chains.iter().map(|s| s.len()).min().unwrap_or(0) < 2 {
+    let n = chains.iter().map(|s| s.len()).min().unwrap_or(0);
+    if n < 2 {
         return f64::NAN;
     }
-    let Some(rho) = mean_normalised_acf(chains) else {
-        return f64::NAN;
-    };
-    let mut tau = 1.0;
-    for (m, r) in rho.iter().enumerate().skip(1) {
-        tau += 2.0 * r;
-        if m as f64 >= c * tau {
+    // The window is usually far below n/4 (a chain of 50 τ has it near n/10): try the cheaper
+    // short-lag transform first, and the full one only if the window was not reached.
+    for max_lag in [n / 4, n - 1] {
+        let Some(rho) = mean_normalised_acf(chains, max_lag) else {
+            return f64::NAN;
+        };
+        let mut tau = 1.0;
+        for (m, r) in rho.iter().enumerate().skip(1) {
+            tau += 2.0 * r;
+            if m as f64 >= c * tau {
+                return tau;
+            }
+        }
+        if max_lag >= n - 1 {
             return tau;
         }
     }
-    tau
+    f64::NAN
 }
 
 /// Splits every chain into its first and second halves (dropping the middle draw of an odd length).
+/// Chains of unequal length are cut to the shortest, so every result has the same length.
 fn split_chains(chains: &[Vec<f64>]) -> Vec<Vec<f64>> {
-    let n = chains.first().map_or(0, Vec::len);
+    let n = chains.iter().map(Vec::len).min().unwrap_or(0);
     let half = n / 2;
     let mut out = Vec::with_capacity(2 * chains.len());
     for ch in chains {
@@ -523,6 +532,12 @@ mod tests {
                 .collect(),
         ];
         assert!(rank_rhat(&drift) > 1.1);
+        // Ragged or tiny input gives numbers or NaN, never a panic.
+        let ragged = vec![iid[0].clone(), iid[1][..500].to_vec()];
+        assert!(rank_rhat(&ragged).is_finite());
+        assert!(ess_bulk(&ragged).is_finite());
+        assert!(rank_rhat(&[vec![1.0]]).is_nan());
+        assert!(ess_tail(&[]).is_nan());
     }
 
     #[test]

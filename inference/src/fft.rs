@@ -87,17 +87,19 @@ pub(crate) fn autocovariance(x: &[f64]) -> Vec<f64> {
 }
 
 /// The autocorrelation function averaged over series, each normalised to 1 at lag 0 (emcee's
-/// `integrated_time` recipe), for lags `0..n` where `n` is the shortest series' length. Constant
-/// series are skipped; returns `None` if all are constant.
+/// `integrated_time` recipe), for lags `0..=max_lag` (capped at `n − 1`, `n` the shortest series'
+/// length). Constant series are skipped; returns `None` if all are constant.
 ///
-/// Cost: two real series share one complex FFT, and the normalised power spectra are summed before a
-/// single inverse transform (the ACF is linear in the spectrum).
-pub(crate) fn mean_normalised_acf(series: &[&[f64]]) -> Option<Vec<f64>> {
+/// Cost: the zero padding only needs to cover `max_lag` (wrapped terms then multiply zeros), two real
+/// series share one complex FFT, and the normalised power spectra are summed before a single inverse
+/// transform (the ACF is linear in the spectrum).
+pub(crate) fn mean_normalised_acf(series: &[&[f64]], max_lag: usize) -> Option<Vec<f64>> {
     let n = series.iter().map(|s| s.len()).min()?;
     if n == 0 {
         return None;
     }
-    let m = (2 * n).next_power_of_two();
+    let max_lag = max_lag.min(n - 1);
+    let m = (n + max_lag).next_power_of_two();
     let plan = Fft::new(m);
     let mut power = vec![0.0; m];
     let mut re = vec![0.0; m];
@@ -145,7 +147,7 @@ pub(crate) fn mean_normalised_acf(series: &[&[f64]]) -> Option<Vec<f64>> {
     let mut zero = vec![0.0; m];
     plan.transform(&mut power, &mut zero, true);
     let scale = 1.0 / (m as f64 * used as f64);
-    power.truncate(n);
+    power.truncate(max_lag + 1);
     power.iter_mut().for_each(|v| *v *= scale);
     Some(power)
 }
@@ -192,7 +194,12 @@ mod tests {
             .map(Vec::as_slice)
             .chain(std::iter::once(constant.as_slice()))
             .collect();
-        let acf = mean_normalised_acf(&refs).unwrap();
+        let acf = mean_normalised_acf(&refs, 49).unwrap();
+        let short = mean_normalised_acf(&refs, 10).unwrap();
+        assert_eq!(short.len(), 11);
+        for (a, b) in short.iter().zip(&acf) {
+            assert!((a - b).abs() < 1e-12);
+        }
         let direct: Vec<Vec<f64>> = xs.iter().map(|x| direct_acov(x)).collect();
         for t in 0..50 {
             let want = direct.iter().map(|a| a[t] / a[0]).sum::<f64>() / 3.0;
@@ -202,6 +209,6 @@ mod tests {
                 acf[t]
             );
         }
-        assert!(mean_normalised_acf(&[constant.as_slice()]).is_none());
+        assert!(mean_normalised_acf(&[constant.as_slice()], 10).is_none());
     }
 }

@@ -14,6 +14,8 @@
 //! 4. read [`Chain::flat`], compute [`summary::summarise_chain`] and [`diagnostics::warnings`], and draw
 //!    [`plot::corner::corner_plot`] / [`plot::trace::trace_plot`].
 
+#![warn(missing_docs)]
+
 pub mod diagnostics;
 mod fft;
 pub mod forward;

@@ -1,5 +1,6 @@
 //! The command line: one module per subcommand; this file only parses and dispatches.
 
+pub mod analyze;
 pub mod invert;
 pub mod plot;
 pub mod predict;
@@ -32,6 +33,8 @@ pub enum Command {
     Invert(invert::InvertArgs),
     /// Draw figures from posterior samples.
     Plot(plot::PlotArgs),
+    /// Impact diagnostics (β, ejected mass, cone angle, shape) of one particle snapshot.
+    Analyze(analyze::AnalyzeArgs),
 }
 
 /// Runs the command line and maps errors to a message on stderr and exit status 1.
@@ -43,6 +46,7 @@ pub fn main() -> ExitCode {
         Command::Predict(a) => predict::run(a),
         Command::Invert(a) => invert::run(a),
         Command::Plot(a) => plot::run(a),
+        Command::Analyze(a) => analyze::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -572,7 +572,11 @@ fn validate_observation(
                 None => 0.0,
                 Some(v) if *v.get_ref() >= 0.0 && v.get_ref().is_finite() => *v.get_ref(),
                 Some(v) => {
-                    return loc.invalid(v.span().start, &k("sigma"), "must be ≥ 0 (0 = hard edges)");
+                    return loc.invalid(
+                        v.span().start,
+                        &k("sigma"),
+                        "must be ≥ 0 (0 = hard edges)",
+                    );
                 }
             };
             LikelihoodKind::Interval { min, max, sigma }

@@ -19,3 +19,4 @@ pub mod neighbours;
 pub mod particles;
 pub mod run;
 pub mod scenario;
+pub mod strength;

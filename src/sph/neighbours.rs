@@ -85,7 +85,6 @@ pub fn find_neighbours(
     let dim = dimension.clamp(1, 3);
     let mut lo = [0.0f64; 3];
     let mut hi = [0.0f64; 3];
-    let mut h_max = 0.0f64;
     for (i, (x, &h)) in position_m.iter().zip(h_m).enumerate() {
         if !(h.is_finite() && h > 0.0) || x.iter().any(|v| !v.is_finite()) {
             return Err(NeighbourError::InvalidParticle { particle: i, h });
@@ -98,18 +97,21 @@ pub fn find_neighbours(
                 hi[a] = x[a];
             }
         }
-        h_max = h_max.max(h);
     }
-    // Cell edge ≥ 2 h_max guarantees all neighbours lie in the 3^d adjacent cells. Grow it when
-    // the box is sparse (e.g. far-flung ejecta) so the grid never dwarfs the particle count.
-    let mut cell = 2.0 * h_max;
+    // Cell edge = 2 × median h: a typical particle searches its 3^d adjacent cells, and the few
+    // with a large h (hot, rarefied regions) search as many cells as their support needs, so one
+    // large h no longer turns the search into O(N²). The grid is coarsened when the box is
+    // sparse (far-flung ejecta) so it never dwarfs the particle count.
+    let mut sorted_h = h_m.to_vec();
+    let mid = n / 2;
+    let (_, median, _) = sorted_h.select_nth_unstable_by(mid, f64::total_cmp);
+    let mut cell = 2.0 * *median;
     let max_cells = (8 * n).max(64) as f64;
     let mut dims = [1usize; 3];
     loop {
         let mut total = 1.0f64;
         for a in 0..dim {
-            let c = ((hi[a] - lo[a]) / cell).floor() + 1.0;
-            total *= c;
+            total *= ((hi[a] - lo[a]) / cell).floor() + 1.0;
         }
         if total <= max_cells {
             for (a, d) in dims.iter_mut().enumerate().take(dim) {
@@ -146,21 +148,29 @@ pub fn find_neighbours(
         fill[c] += 1;
     }
 
-    let chunks: Vec<Result<(Vec<u32>, Vec<u32>), NeighbourError>> = (0..n)
+    // Gather pass: i finds every j with r < 2h_i and keeps those with r < h_i + h_j. A pair with
+    // 2h_i ≤ r < h_i + h_j (so h_j > h_i) is invisible to i; j finds it and emits the reverse
+    // entry (i, j), merged below. Chunks are fixed index ranges, so the output order does not
+    // depend on the thread count.
+    type Chunk = (Vec<u32>, Vec<u32>, Vec<(u32, u32)>);
+    let chunks: Vec<Chunk> = (0..n)
         .into_par_iter()
         .step_by(CHUNK)
         .map(|first| {
             let last = (first + CHUNK).min(n);
             let mut counts = Vec::with_capacity(last - first);
             let mut idx = Vec::with_capacity((last - first) * 64);
+            let mut reverse = Vec::new();
             for i in first..last {
                 let xi = position_m[i];
-                let hi_ = h_m[i];
+                let h_i = h_m[i];
+                let reach = 2.0 * h_i;
                 let ci = cell_of(&xi);
+                let span = ((reach * inv).ceil() as usize).max(1);
                 let before = idx.len();
                 let range = |a: usize| {
                     if a < dim {
-                        (ci[a].saturating_sub(1), (ci[a] + 1).min(dims[a] - 1))
+                        (ci[a].saturating_sub(span), (ci[a] + span).min(dims[a] - 1))
                     } else {
                         (0, 0)
                     }
@@ -181,42 +191,63 @@ pub fn find_neighbours(
                             let dy = xi[1] - xj[1];
                             let dz = xi[2] - xj[2];
                             let r2 = dx * dx + dy * dy + dz * dz;
-                            let s = hi_ + h_m[j_];
+                            if r2 >= reach * reach {
+                                continue;
+                            }
+                            let h_j = h_m[j_];
+                            let s = h_i + h_j;
                             if r2 < s * s {
                                 idx.push(j);
+                                if r2 >= 4.0 * h_j * h_j {
+                                    reverse.push((j, i as u32));
+                                }
                             }
                         }
                     }
                 }
-                let count = idx.len() - before;
-                if count > max_neighbours {
-                    return Err(NeighbourError::Overflow {
-                        particle: i,
-                        count,
-                        max: max_neighbours,
-                    });
-                }
-                counts.push(count as u32);
+                counts.push((idx.len() - before) as u32);
             }
-            Ok((counts, idx))
+            (counts, idx, reverse)
         })
         .collect();
 
+    let mut reverse: Vec<(u32, u32)> = chunks
+        .iter()
+        .flat_map(|c| c.2.iter().copied())
+        .collect();
+    reverse.sort_unstable();
     let mut offsets = Vec::with_capacity(n + 1);
     offsets.push(0usize);
-    let mut total = 0usize;
-    let mut parts = Vec::with_capacity(chunks.len());
-    for chunk in chunks {
-        let (counts, idx) = chunk?;
-        for c in counts {
-            total += c as usize;
-            offsets.push(total);
-        }
-        parts.push(idx);
-    }
+    let total = chunks.iter().map(|c| c.1.len()).sum::<usize>() + reverse.len();
     let mut indices = Vec::with_capacity(total);
-    for p in parts {
-        indices.extend_from_slice(&p);
+    let mut rev = reverse.iter().peekable();
+    let mut i = 0usize;
+    for (counts, idx, _) in &chunks {
+        let mut at = 0usize;
+        for &c in counts {
+            let c = c as usize;
+            indices.extend_from_slice(&idx[at..at + c]);
+            at += c;
+            let mut extra = 0usize;
+            while let Some(&&(a, b)) = rev.peek() {
+                if a as usize != i {
+                    break;
+                }
+                indices.push(b);
+                extra += 1;
+                rev.next();
+            }
+            let count = c + extra;
+            if count > max_neighbours {
+                return Err(NeighbourError::Overflow {
+                    particle: i,
+                    count,
+                    max: max_neighbours,
+                });
+            }
+            offsets.push(indices.len());
+            i += 1;
+        }
     }
     Ok(NeighbourList { offsets, indices })
 }

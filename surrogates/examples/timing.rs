@@ -8,6 +8,11 @@ fn f(x: &[f64]) -> [f64; 3] {
         2.0 + (x[3] - 0.5).powi(2) + 0.3 * x[0],
     ]
 }
+fn cpu() -> f64 {
+    let s = std::fs::read_to_string("/proc/self/stat").unwrap();
+    let f: Vec<&str> = s.rsplit_once(')').unwrap().1.split_whitespace().collect();
+    (f[11].parse::<f64>().unwrap() + f[12].parse::<f64>().unwrap()) / 100.0
+}
 fn main() {
     let n: usize = std::env::args()
         .nth(1)
@@ -20,9 +25,16 @@ fn main() {
         outputs: vec!["a".into(), "b".into(), "c".into()],
     };
     let t = TrainingTable::from_rows(&spec, None, x.clone(), y, None).unwrap();
+    let screen: u64 = std::env::args().nth(2).map(|s| s.parse().unwrap()).unwrap_or(20);
+    let pol: usize = std::env::args().nth(3).map(|s| s.parse().unwrap()).unwrap_or(3);
+    let opts = TrainOptions { screen_iters: screen, n_polish: pol, ..Default::default() };
+    let _ = Surrogate::train(&t, &opts).unwrap();
+    let c0 = cpu();
     let t0 = Instant::now();
-    let (s, rep) = Surrogate::train(&t, &TrainOptions::default()).unwrap();
-    println!("fit n={n}: {:.3} s", t0.elapsed().as_secs_f64());
+    let reps = 3;
+    for _ in 0..reps-1 { let _ = Surrogate::train(&t, &opts).unwrap(); }
+    let (s, rep) = Surrogate::train(&t, &opts).unwrap();
+    println!("fit n={n}: wall {:.3} s, cpu {:.3} s per fit", t0.elapsed().as_secs_f64() / reps as f64, (cpu() - c0) / reps as f64);
     for o in &rep.outputs {
         println!(
             "{}: ell={:?} sf2={:.3e} sn2={:.3e} lml={:.2} conv={}/{} evals={} warn={:?} objs={:?}",

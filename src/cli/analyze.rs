@@ -1,0 +1,406 @@
+//! `ejecta analyze`: impact diagnostics (β by two methods, ejected and displaced mass, cone
+//! opening angle per speed band, shape) of one particle snapshot in the csv schema of
+//! `docs/diagnostics.md`, ours or another SPH code's.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use serde::Serialize;
+
+use crate::diagnostics::beta::{Impact, beta};
+use crate::diagnostics::cone::{ConeSettings, SpeedBand, cone_angles};
+use crate::diagnostics::ejecta::{
+    EscapeSettings, ParticleView, PotentialModel, classify, displaced_mass_kg, ejected_mass_kg,
+    mean_spacing_m,
+};
+use crate::diagnostics::{shape, snapshot};
+use crate::provenance;
+use crate::sph::gravity::G_SI;
+
+/// How the potential of the bound mass is computed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PotentialArg {
+    /// Barnes–Hut octree over the bound particles (the field of the deformed body).
+    Tree,
+    /// A point mass at the bound centre of mass (cheap; errs towards "bound" inside the body).
+    PointMass,
+}
+
+/// Arguments of `ejecta analyze`.
+#[derive(Debug, Args)]
+pub struct AnalyzeArgs {
+    /// Particle snapshot (csv with at least x,y,z,vx,vy,vz,mass; see docs/diagnostics.md).
+    /// Velocities must be in the frame where the target was at rest before the impact.
+    pub snapshot: PathBuf,
+    /// Impactor mass m (kg). Required: it normalises β.
+    #[arg(long)]
+    pub impactor_mass_kg: f64,
+    /// Impact speed U relative to the target (m/s). Required.
+    #[arg(long)]
+    pub impact_speed_m_s: f64,
+    /// Direction of the impactor's velocity, "x,y,z" (any length). Default: straight down, "0,0,-1".
+    #[arg(long, value_name = "X,Y,Z", default_value = "0,0,-1")]
+    pub impact_direction: String,
+    /// Target mass (kg) used for the mass fractions. Default: the total mass in the snapshot.
+    #[arg(long)]
+    pub target_mass_kg: Option<f64>,
+    /// Ejecta speed bands for the cone angle, "lo:hi,…" in m/s over |v − v_cm| of escaping
+    /// material; "esc" as lower edge means "from the local escape speed" (every escaping
+    /// particle), "inf" as upper edge means no upper limit.
+    #[arg(
+        long,
+        value_name = "LO:HI,...",
+        default_value = "esc:1,0.1:1,1:5,1:10,5:10,10:inf"
+    )]
+    pub bands: String,
+    /// Cone axis "x,y,z". Default: minus the impact direction (the outward surface normal at
+    /// the impact point for a head-on impact).
+    #[arg(long, value_name = "X,Y,Z")]
+    pub cone_axis: Option<String>,
+    /// Half-width (degrees) of the slab around each measurement plane: particles whose
+    /// velocity is further out of the plane are not used for that plane. Default 15.
+    #[arg(long, default_value_t = 15.0)]
+    pub plane_half_width_deg: f64,
+    /// Potential of the bound mass used for the escape speed. Default: tree.
+    #[arg(long, value_enum, default_value_t = PotentialArg::Tree)]
+    pub potential: PotentialArg,
+    /// Barnes–Hut opening angle for --potential tree. Default 0.5.
+    #[arg(long, default_value_t = 0.5)]
+    pub opening_angle: f64,
+    /// Gravitational softening length (m) for --potential tree. Default 0 (Newtonian).
+    #[arg(long, default_value_t = 0.0)]
+    pub softening_m: f64,
+    /// Pre-impact snapshot with the same particles in the same order: enables the displaced
+    /// mass (bound mass moved more than --displacement-threshold-m from its initial position).
+    #[arg(long, value_name = "INITIAL.csv")]
+    pub initial: Option<PathBuf>,
+    /// Displacement threshold (m). Default: the mean initial particle spacing, mean of
+    /// (m/ρ)^(1/3) over the initial snapshot (needs its density column).
+    #[arg(long, requires = "initial")]
+    pub displacement_threshold_m: Option<f64>,
+    /// Simulation time of the snapshot (s), copied into the summary.
+    #[arg(long)]
+    pub time_s: Option<f64>,
+    /// Write the summary TOML here (atomically) instead of printing it to stdout.
+    #[arg(long, value_name = "SUMMARY.toml")]
+    pub out: Option<PathBuf>,
+}
+
+/// Parses "x,y,z".
+fn parse_vec3(flag: &str, text: &str) -> Result<[f64; 3]> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    if parts.len() != 3 {
+        bail!("--{flag} {text:?}: expected three comma-separated numbers \"x,y,z\"");
+    }
+    let mut v = [0.0; 3];
+    for (slot, p) in v.iter_mut().zip(&parts) {
+        *slot = p
+            .parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .with_context(|| format!("--{flag} {text:?}: {p:?} is not a finite number"))?;
+    }
+    if v.iter().all(|&c| c == 0.0) {
+        bail!("--{flag} {text:?}: the vector must not be zero");
+    }
+    Ok(v)
+}
+
+/// Parses "lo:hi,…" ("esc" lower edge = 0 over escaping material, "inf" upper edge).
+fn parse_bands(text: &str) -> Result<Vec<SpeedBand>> {
+    let mut out = Vec::new();
+    for item in text.split(',').map(str::trim) {
+        let Some((lo, hi)) = item.split_once(':') else {
+            bail!("--bands: {item:?} is not of the form LO:HI");
+        };
+        let lo_ms = match lo.trim() {
+            "esc" => 0.0,
+            s => s
+                .parse::<f64>()
+                .with_context(|| format!("--bands: lower edge {s:?} of {item:?}"))?,
+        };
+        let hi_ms = match hi.trim() {
+            "inf" => f64::INFINITY,
+            s => s
+                .parse::<f64>()
+                .with_context(|| format!("--bands: upper edge {s:?} of {item:?}"))?,
+        };
+        if !(lo_ms.is_finite() && lo_ms >= 0.0 && hi_ms > lo_ms) {
+            bail!("--bands: {item:?} needs 0 <= LO < HI");
+        }
+        out.push(SpeedBand { lo_ms, hi_ms });
+    }
+    Ok(out)
+}
+
+/// The summary written by `ejecta analyze`.
+#[derive(Debug, Serialize)]
+struct Summary {
+    provenance: Provenance,
+    settings: Settings,
+    beta: BetaOut,
+    mass: MassOut,
+    shape: ShapeOut,
+    classification: ClassOut,
+    cone: Vec<ConeOut>,
+}
+
+#[derive(Debug, Serialize)]
+struct Provenance {
+    ejecta_version: &'static str,
+    git_commit: &'static str,
+    created_utc: String,
+    snapshot: String,
+    snapshot_sha256: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    initial_snapshot: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    time_s: Option<f64>,
+}
+
+#[derive(Debug, Serialize)]
+struct Settings {
+    impactor_mass_kg: f64,
+    impact_velocity_m_s: [f64; 3],
+    cone_axis: [f64; 3],
+    plane_half_width_deg: f64,
+    potential: PotentialArg,
+    opening_angle: f64,
+    softening_m: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    displacement_threshold_m: Option<f64>,
+}
+
+#[derive(Debug, Serialize)]
+struct BetaOut {
+    beta_a: f64,
+    beta_b: f64,
+    beta_sd: f64,
+    e_hat: [f64; 3],
+    ejecta_momentum_kg_m_s: [f64; 3],
+    bound_momentum_kg_m_s: [f64; 3],
+}
+
+#[derive(Debug, Serialize)]
+struct MassOut {
+    target_mass_kg: f64,
+    bound_mass_kg: f64,
+    ejected_mass_kg: f64,
+    ejected_mass_fraction: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    displaced_mass_kg: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    displaced_mass_fraction: Option<f64>,
+}
+
+#[derive(Debug, Serialize)]
+struct ShapeOut {
+    axis_ratio_ab: f64,
+    axis_ratio_bc: f64,
+    semi_axes_m: [f64; 3],
+}
+
+#[derive(Debug, Serialize)]
+struct ClassOut {
+    particles: usize,
+    escaping_particles: usize,
+    iterations: usize,
+    converged: bool,
+}
+
+#[derive(Debug, Serialize)]
+struct ConeOut {
+    lo_m_s: f64,
+    hi_m_s: f64,
+    particles: usize,
+    mass_kg: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    omega_deg: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    omega_plane1_deg: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    omega_plane2_deg: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    omega_axisymmetric_deg: Option<f64>,
+}
+
+/// Runs `ejecta analyze`.
+pub fn run(args: &AnalyzeArgs) -> Result<()> {
+    let dir = parse_vec3("impact-direction", &args.impact_direction)?;
+    let n_dir = dir.iter().map(|c| c * c).sum::<f64>().sqrt();
+    if !(args.impact_speed_m_s.is_finite() && args.impact_speed_m_s > 0.0) {
+        bail!("--impact-speed-m-s {} must be > 0", args.impact_speed_m_s);
+    }
+    let u = dir.map(|c| args.impact_speed_m_s * c / n_dir);
+    let axis = match &args.cone_axis {
+        Some(t) => parse_vec3("cone-axis", t)?,
+        None => dir.map(|c| -c),
+    };
+    let bands = parse_bands(&args.bands)?;
+    let snap = snapshot::read(&args.snapshot)?;
+    let view = ParticleView {
+        position_m: &snap.position_m,
+        velocity_ms: &snap.velocity_ms,
+        mass_kg: &snap.mass_kg,
+    };
+    let potential = match args.potential {
+        PotentialArg::Tree => PotentialModel::Tree {
+            opening_angle: args.opening_angle,
+            softening_m: args.softening_m,
+        },
+        PotentialArg::PointMass => PotentialModel::PointMass,
+    };
+    let settings = EscapeSettings {
+        potential,
+        g: G_SI,
+        max_iterations: 50,
+    };
+    let c = classify(&view, &settings).context("bound/escaping split failed")?;
+    let impact = Impact {
+        impactor_mass_kg: args.impactor_mass_kg,
+        impact_velocity_ms: u,
+        initial_target_velocity_ms: [0.0; 3],
+    };
+    let b = beta(&view, &c, &impact).context("beta failed")?;
+    let total_mass: f64 = snap.mass_kg.iter().sum();
+    let target_mass = args.target_mass_kg.unwrap_or(total_mass);
+    if !(target_mass.is_finite() && target_mass > 0.0) {
+        bail!("--target-mass-kg {target_mass} must be > 0");
+    }
+    let m_ej = ejected_mass_kg(&view, &c);
+    let (displaced, threshold) = match &args.initial {
+        Some(path) => {
+            let init = snapshot::read(path)?;
+            let threshold = match (args.displacement_threshold_m, &init.density_kgm3) {
+                (Some(t), _) => t,
+                (None, Some(rho)) => mean_spacing_m(&init.mass_kg, rho)
+                    .with_context(|| format!("particle spacing of {}", path.display()))?,
+                (None, None) => bail!(
+                    "{} has no density column: give --displacement-threshold-m",
+                    path.display()
+                ),
+            };
+            let d = displaced_mass_kg(&view, &c, &init.position_m, threshold)
+                .with_context(|| format!("displaced mass against {}", path.display()))?;
+            (Some(d), Some(threshold))
+        }
+        None => (None, None),
+    };
+    let bound: Vec<bool> = c.escaping.iter().map(|&e| !e).collect();
+    let sh = shape::shape(&snap.position_m, &snap.mass_kg, &bound).context("shape failed")?;
+    let cone_settings = ConeSettings {
+        plane_half_width_deg: args.plane_half_width_deg,
+        ..ConeSettings::around(axis)
+    };
+    let cones = cone_angles(
+        &c.relative_velocity_ms,
+        &snap.mass_kg,
+        &c.escaping,
+        &bands,
+        &cone_settings,
+    )
+    .context("cone angle failed")?;
+
+    let summary = Summary {
+        provenance: Provenance {
+            ejecta_version: provenance::VERSION,
+            git_commit: provenance::GIT_COMMIT,
+            created_utc: provenance::now_utc_rfc3339(),
+            snapshot: args.snapshot.display().to_string(),
+            snapshot_sha256: provenance::sha256_file(&args.snapshot)?,
+            initial_snapshot: args.initial.as_ref().map(|p| p.display().to_string()),
+            time_s: args.time_s,
+        },
+        settings: Settings {
+            impactor_mass_kg: args.impactor_mass_kg,
+            impact_velocity_m_s: u,
+            cone_axis: axis,
+            plane_half_width_deg: args.plane_half_width_deg,
+            potential: args.potential,
+            opening_angle: args.opening_angle,
+            softening_m: args.softening_m,
+            displacement_threshold_m: threshold,
+        },
+        beta: BetaOut {
+            beta_a: b.beta_a,
+            beta_b: b.beta_b,
+            beta_sd: b.beta_sd,
+            e_hat: b.e_hat,
+            ejecta_momentum_kg_m_s: b.ejecta_momentum_kgms,
+            bound_momentum_kg_m_s: b.bound_momentum_kgms,
+        },
+        mass: MassOut {
+            target_mass_kg: target_mass,
+            bound_mass_kg: c.bound_mass_kg,
+            ejected_mass_kg: m_ej,
+            ejected_mass_fraction: m_ej / target_mass,
+            displaced_mass_kg: displaced,
+            displaced_mass_fraction: displaced.map(|d| d / target_mass),
+        },
+        shape: ShapeOut {
+            axis_ratio_ab: sh.axis_ratio_ab,
+            axis_ratio_bc: sh.axis_ratio_bc,
+            semi_axes_m: sh.semi_axes_m,
+        },
+        classification: ClassOut {
+            particles: snap.mass_kg.len(),
+            escaping_particles: c.escaping.iter().filter(|&&e| e).count(),
+            iterations: c.iterations,
+            converged: c.converged,
+        },
+        cone: cones
+            .iter()
+            .map(|k| ConeOut {
+                lo_m_s: k.band.lo_ms,
+                hi_m_s: k.band.hi_ms,
+                particles: k.particles,
+                mass_kg: k.mass_kg,
+                omega_deg: k.omega_deg,
+                omega_plane1_deg: k.omega_plane_deg[0],
+                omega_plane2_deg: k.omega_plane_deg[1],
+                omega_axisymmetric_deg: k.omega_axisymmetric_deg,
+            })
+            .collect(),
+    };
+    let text = toml::to_string(&summary).context("cannot render the summary as TOML")?;
+    match &args.out {
+        Some(path) => {
+            provenance::write_atomic(path, text.as_bytes())?;
+            eprintln!(
+                "beta_a = {:.4}, beta_b = {:.4}; ejected {:.4e} kg; summary in {}",
+                b.beta_a,
+                b.beta_b,
+                m_ej,
+                path.display()
+            );
+        }
+        None => print!("{text}"),
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_vectors_and_bands() {
+        assert_eq!(parse_vec3("v", "1, 0,-2").unwrap(), [1.0, 0.0, -2.0]);
+        assert!(parse_vec3("v", "1,0").is_err());
+        assert!(parse_vec3("v", "0,0,0").is_err());
+        assert!(parse_vec3("v", "1,x,0").is_err());
+        let b = parse_bands("esc:1,1:10,10:inf").unwrap();
+        assert_eq!(
+            b[0],
+            SpeedBand {
+                lo_ms: 0.0,
+                hi_ms: 1.0
+            }
+        );
+        assert_eq!(b[2].hi_ms, f64::INFINITY);
+        assert!(parse_bands("1:0.5").is_err());
+        assert!(parse_bands("1-2").is_err());
+    }
+}

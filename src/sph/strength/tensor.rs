@@ -1,0 +1,132 @@
+//! Small dense 3×3 tensor helpers for stresses and velocity gradients.
+//!
+//! Tensors are plain `[[f64; 3]; 3]` arrays indexed `[row][column]`, so they can live in
+//! structure-of-arrays particle storage without conversion. Principal axes come from
+//! nalgebra's symmetric eigen-solver.
+
+/// A 3×3 tensor, indexed `[row][column]`.
+pub type Tensor3 = [[f64; 3]; 3];
+
+/// The zero tensor.
+pub const ZERO: Tensor3 = [[0.0; 3]; 3];
+
+/// The identity tensor.
+pub const IDENTITY: Tensor3 = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+
+/// Trace `A^{αα}`.
+#[inline]
+pub fn trace(a: &Tensor3) -> f64 {
+    a[0][0] + a[1][1] + a[2][2]
+}
+
+/// Transpose `Aᵀ`.
+#[inline]
+pub fn transpose(a: &Tensor3) -> Tensor3 {
+    std::array::from_fn(|i| std::array::from_fn(|j| a[j][i]))
+}
+
+/// Element-wise `A + B`.
+#[inline]
+pub fn add(a: &Tensor3, b: &Tensor3) -> Tensor3 {
+    std::array::from_fn(|i| std::array::from_fn(|j| a[i][j] + b[i][j]))
+}
+
+/// `s·A`.
+#[inline]
+pub fn scale(a: &Tensor3, s: f64) -> Tensor3 {
+    std::array::from_fn(|i| std::array::from_fn(|j| s * a[i][j]))
+}
+
+/// Matrix product `A·B`.
+#[inline]
+pub fn matmul(a: &Tensor3, b: &Tensor3) -> Tensor3 {
+    std::array::from_fn(|i| {
+        std::array::from_fn(|j| a[i][0] * b[0][j] + a[i][1] * b[1][j] + a[i][2] * b[2][j])
+    })
+}
+
+/// Matrix–vector product `A·v`.
+#[inline]
+pub fn mul_vec(a: &Tensor3, v: [f64; 3]) -> [f64; 3] {
+    std::array::from_fn(|i| a[i][0] * v[0] + a[i][1] * v[1] + a[i][2] * v[2])
+}
+
+/// Double contraction `A:B = A^{αβ}B^{αβ}`.
+#[inline]
+pub fn double_dot(a: &Tensor3, b: &Tensor3) -> f64 {
+    (0..3)
+        .map(|i| a[i][0] * b[i][0] + a[i][1] * b[i][1] + a[i][2] * b[i][2])
+        .sum()
+}
+
+/// Deviatoric part `A − ⅓tr(A)I`.
+#[inline]
+pub fn deviator(a: &Tensor3) -> Tensor3 {
+    let third = trace(a) / 3.0;
+    std::array::from_fn(|i| std::array::from_fn(|j| a[i][j] - if i == j { third } else { 0.0 }))
+}
+
+/// Second invariant `J2 = ½S:S` of a deviatoric tensor `S`.
+#[inline]
+pub fn j2(s: &Tensor3) -> f64 {
+    0.5 * double_dot(s, s)
+}
+
+/// Principal values and axes of a symmetric tensor: `(values, axes)` with the values in
+/// descending order and `axes[k]` the unit eigenvector of `values[k]`.
+///
+/// Only the symmetric part of `a` is used, so round-off asymmetry cannot produce complex
+/// eigenvalues.
+pub fn principal(a: &Tensor3) -> ([f64; 3], [[f64; 3]; 3]) {
+    let m = nalgebra::Matrix3::from_fn(|i, j| 0.5 * (a[i][j] + a[j][i]));
+    let eig = m.symmetric_eigen();
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|&p, &q| eig.eigenvalues[q].total_cmp(&eig.eigenvalues[p]));
+    let values = order.map(|k| eig.eigenvalues[k]);
+    let axes = order.map(|k| std::array::from_fn(|i| eig.eigenvectors[(i, k)]));
+    (values, axes)
+}
+
+/// Builds `Σ_k values[k]·axes[k] ⊗ axes[k]` (the inverse of [`principal`]).
+pub fn from_principal(values: [f64; 3], axes: &[[f64; 3]; 3]) -> Tensor3 {
+    std::array::from_fn(|i| {
+        std::array::from_fn(|j| (0..3).map(|k| values[k] * axes[k][i] * axes[k][j]).sum())
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn invariants_by_hand() {
+        let a = [[1.0, 2.0, 3.0], [4.0, 5.0, 6.0], [7.0, 8.0, 10.0]];
+        assert_eq!(trace(&a), 16.0);
+        assert_eq!(transpose(&a)[0][2], 7.0);
+        assert_eq!(double_dot(&a, &IDENTITY), 16.0);
+        let d = deviator(&a);
+        assert!(trace(&d).abs() < 1e-14);
+        assert!((d[0][0] - (1.0 - 16.0 / 3.0)).abs() < 1e-14);
+        let s = [[2.0, 1.0, 0.0], [1.0, -1.0, 0.0], [0.0, 0.0, -1.0]];
+        // ½(4 + 1 + 1 + 1 + 1) = 4.
+        assert_eq!(j2(&s), 4.0);
+        let p = matmul(&a, &IDENTITY);
+        assert_eq!(p, a);
+        assert_eq!(mul_vec(&a, [1.0, 0.0, 0.0]), [1.0, 4.0, 7.0]);
+        assert_eq!(add(&a, &scale(&a, -1.0)), ZERO);
+    }
+
+    #[test]
+    fn principal_round_trip_and_order() {
+        let a = [[3.0, 1.0, 0.5], [1.0, -2.0, 0.25], [0.5, 0.25, 1.0]];
+        let (values, axes) = principal(&a);
+        assert!(values[0] >= values[1] && values[1] >= values[2]);
+        let back = from_principal(values, &axes);
+        for i in 0..3 {
+            for j in 0..3 {
+                assert!((back[i][j] - a[i][j]).abs() < 1e-12, "{back:?}");
+            }
+        }
+        assert!((values.iter().sum::<f64>() - trace(&a)).abs() < 1e-12);
+    }
+}

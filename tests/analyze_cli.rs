@@ -1,0 +1,137 @@
+//! End-to-end tests of `ejecta analyze` on synthetic csv snapshots written here.
+
+mod common;
+
+use std::fmt::Write as _;
+use std::fs;
+
+use common::{Rng, ejecta, fails, ok};
+
+const G: f64 = 6.674_30e-11;
+
+/// A lattice ball (R = 50 m, spacing 5 m, ρ = 2000) plus 2000 ejecta of 10 kg each at 250 m,
+/// moving outwards on cones about +z: half-angle 70° at 1–3 m/s and 55° at 3–10 m/s. The ball
+/// moves so that the total momentum is that of a 10 kg impactor at 1 km/s along −z.
+/// Returns the csv text and the analytic β (with v_∞ = √(v² − 2GM/r)).
+fn snapshot() -> (String, f64) {
+    let (mut rows, mut ball) = (Vec::new(), Vec::new());
+    for i in -10i32..=10 {
+        for j in -10i32..=10 {
+            for k in -10i32..=10 {
+                if i * i + j * j + k * k <= 100 {
+                    ball.push([f64::from(i) * 5.0, f64::from(j) * 5.0, f64::from(k) * 5.0]);
+                }
+            }
+        }
+    }
+    let m_p = 2000.0 * 125.0;
+    let mass_ball = m_p * ball.len() as f64;
+    let mut rng = Rng::new(11);
+    let (mut p_now, mut p_inf) = ([0.0f64; 3], 0.0f64);
+    for e in 0..2000 {
+        let fast = e % 2 == 1;
+        let speed = if fast { 3.0 + 7.0 * rng.next() } else { 1.0 + 2.0 * rng.next() };
+        let theta = if fast { 55f64 } else { 70f64 }.to_radians();
+        let phi = std::f64::consts::TAU * rng.next();
+        let d = [theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos()];
+        let v = d.map(|c| speed * c);
+        rows.push((d.map(|c| 250.0 * c), v, 10.0));
+        for k in 0..3 {
+            p_now[k] += 10.0 * v[k];
+        }
+        let v_inf = (speed * speed - 2.0 * G * mass_ball / 250.0).sqrt();
+        p_inf += 10.0 * v_inf * d[2];
+    }
+    let u = [0.0, 0.0, -1000.0];
+    let v_ball = [0, 1, 2].map(|k| (10.0 * u[k] - p_now[k]) / mass_ball);
+    let mut s = String::from(
+        "x,y,z,vx,vy,vz,mass,density,pressure,internal_energy,smoothing_length,material\n",
+    );
+    for x in &ball {
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{},{m_p},2000,0,0,7.5,matrix",
+            x[0], x[1], x[2], v_ball[0], v_ball[1], v_ball[2]
+        );
+    }
+    for (x, v, m) in rows {
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{},{m},2000,0,0,7.5,matrix",
+            x[0], x[1], x[2], v[0], v[1], v[2]
+        );
+    }
+    // The ejecta's x and y momenta nearly cancel; β_A uses |p_ej| and Ê ∥ p_ej.
+    (s, 1.0 + p_inf / (10.0 * 1000.0))
+}
+
+fn field(t: &toml::Table, section: &str, key: &str) -> f64 {
+    t[section][key].as_float().unwrap()
+}
+
+#[test]
+fn analyze_prints_beta_cone_and_masses() {
+    let dir = tempfile::tempdir().unwrap();
+    let (text, beta) = snapshot();
+    fs::write(dir.path().join("snap.csv"), text).unwrap();
+    let args = [
+        "analyze",
+        "snap.csv",
+        "--impactor-mass-kg",
+        "10",
+        "--impact-speed-m-s",
+        "1000",
+        "--bands",
+        "1:3,3:10",
+    ];
+    let out = ok(&ejecta(dir.path(), &args));
+    let t: toml::Table = toml::from_str(&out).unwrap();
+    let (a, b) = (field(&t, "beta", "beta_a"), field(&t, "beta", "beta_b"));
+    assert!((a - beta).abs() < 2e-3 * beta, "beta_a {a} vs analytic {beta}");
+    // Same snapshot, conserved momentum: the methods differ only by v_∞ vs v.
+    assert!((b - beta).abs() < 2e-2 * beta, "beta_b {b} vs {beta}");
+    assert!((field(&t, "beta", "beta_sd") - (a - b).abs()).abs() < 1e-12);
+    assert_eq!(field(&t, "mass", "ejected_mass_kg"), 20_000.0);
+    let cones = t["cone"].as_array().unwrap();
+    for (c, expect) in cones.iter().zip([140.0, 110.0]) {
+        let w = c["omega_deg"].as_float().unwrap();
+        assert!((w - expect).abs() < 2.0, "ω {w} vs {expect}");
+        assert_eq!(c["particles"].as_integer().unwrap(), 1000);
+    }
+    // A ball: a/b = 1 to discretisation error.
+    assert!((field(&t, "shape", "axis_ratio_ab") - 1.0).abs() < 1e-2);
+    assert!(t["provenance"]["snapshot_sha256"].as_str().unwrap().len() == 64);
+
+    // --out writes the same summary atomically; a point-mass potential gives the same split.
+    let mut with_out = args.to_vec();
+    with_out.extend(["--out", "summary.toml", "--potential", "point-mass"]);
+    ok(&ejecta(dir.path(), &with_out));
+    let t: toml::Table =
+        toml::from_str(&fs::read_to_string(dir.path().join("summary.toml")).unwrap()).unwrap();
+    assert_eq!(field(&t, "mass", "ejected_mass_kg"), 20_000.0);
+    assert!((field(&t, "beta", "beta_a") - a).abs() < 1e-3);
+}
+
+#[test]
+fn bad_snapshots_fail_cleanly() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let base = ["--impactor-mass-kg", "10", "--impact-speed-m-s", "1000"];
+    let run = |file: &str| {
+        let mut a = vec!["analyze", file];
+        a.extend(base);
+        ejecta(d, &a)
+    };
+    fs::write(d.join("bad.csv"), "x,y,z,vx,vy,vz,mass\n0,0,0,0,0,0,1\n0,0,0,0,oops,0,1\n").unwrap();
+    let e = fails(&run("bad.csv"));
+    assert!(e.contains("line 3") && e.contains("`vy`"), "{e}");
+    fs::write(d.join("nomass.csv"), "x,y,z,vx,vy,vz\n0,0,0,0,0,0\n").unwrap();
+    let e = fails(&run("nomass.csv"));
+    assert!(e.contains("`mass`"), "{e}");
+    let e = fails(&run("missing.csv"));
+    assert!(e.contains("missing.csv"), "{e}");
+    let mut a = vec!["analyze", "bad.csv", "--impact-direction", "0,0"];
+    a.extend(base);
+    let e = fails(&ejecta(d, &a));
+    assert!(e.contains("impact-direction"), "{e}");
+}
