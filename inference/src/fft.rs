@@ -1,23 +1,30 @@
 //! Minimal radix-2 FFT for autocorrelations (the only spectral need of the diagnostics); avoids a
 //! dependency for ~100 lines.
 
-/// A radix-2 Cooley–Tukey plan: precomputed twiddles for one power-of-two length.
+/// A radix-2 Cooley–Tukey plan: precomputed twiddles for one power-of-two length, stored stage by
+/// stage (the stage with half-length `h` uses `w[h − 1 .. 2h − 1]`) so the butterflies read them
+/// contiguously.
 struct Fft {
     n: usize,
-    cos: Vec<f64>,
-    sin: Vec<f64>,
+    tw_re: Vec<f64>,
+    tw_im: Vec<f64>,
 }
 
 impl Fft {
     fn new(n: usize) -> Self {
         debug_assert!(n.is_power_of_two());
-        let (cos, sin) = (0..n / 2)
-            .map(|k| {
-                let a = -2.0 * std::f64::consts::PI * k as f64 / n as f64;
-                (a.cos(), a.sin())
-            })
-            .unzip();
-        Fft { n, cos, sin }
+        let mut tw_re = Vec::with_capacity(n);
+        let mut tw_im = Vec::with_capacity(n);
+        let mut h = 1;
+        while h < n {
+            for k in 0..h {
+                let a = -std::f64::consts::PI * k as f64 / h as f64;
+                tw_re.push(a.cos());
+                tw_im.push(a.sin());
+            }
+            h <<= 1;
+        }
+        Fft { n, tw_re, tw_im }
     }
 
     /// In-place transform; the inverse is unnormalised (caller divides by n).
@@ -38,24 +45,28 @@ impl Fft {
             }
         }
         let sign = if inverse { -1.0 } else { 1.0 };
-        let mut len = 2;
-        while len <= n {
-            let half = len / 2;
-            let stride = n / len;
-            for start in (0..n).step_by(len) {
-                for k in 0..half {
-                    let (c, s) = (self.cos[k * stride], sign * self.sin[k * stride]);
-                    let a = start + k;
-                    let b = a + half;
-                    let t_re = re[b] * c - im[b] * s;
-                    let t_im = re[b] * s + im[b] * c;
-                    re[b] = re[a] - t_re;
-                    im[b] = im[a] - t_im;
-                    re[a] += t_re;
-                    im[a] += t_im;
+        let mut h = 1;
+        while h < n {
+            let (wr, wi) = (&self.tw_re[h - 1..2 * h - 1], &self.tw_im[h - 1..2 * h - 1]);
+            for (block_re, block_im) in re.chunks_exact_mut(2 * h).zip(im.chunks_exact_mut(2 * h)) {
+                let (a_re, b_re) = block_re.split_at_mut(h);
+                let (a_im, b_im) = block_im.split_at_mut(h);
+                for (((ar, ai), (br, bi)), (&c, &s)) in a_re
+                    .iter_mut()
+                    .zip(a_im.iter_mut())
+                    .zip(b_re.iter_mut().zip(b_im.iter_mut()))
+                    .zip(wr.iter().zip(wi))
+                {
+                    let s = sign * s;
+                    let t_re = *br * c - *bi * s;
+                    let t_im = *br * s + *bi * c;
+                    *br = *ar - t_re;
+                    *bi = *ai - t_im;
+                    *ar += t_re;
+                    *ai += t_im;
                 }
             }
-            len <<= 1;
+            h <<= 1;
         }
     }
 }

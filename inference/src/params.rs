@@ -310,13 +310,41 @@ impl Prior {
     }
 }
 
-/// A named parameter with its prior.
+/// A named parameter with its prior (deserialisation validates the prior).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "RawParameter")]
 pub struct Parameter {
     /// Column name, with units where ambiguous (e.g. `cohesion_pa`).
     pub name: String,
     /// Prior distribution.
     pub prior: Prior,
+}
+
+/// Unvalidated serde form of [`Parameter`].
+#[derive(Deserialize)]
+struct RawParameter {
+    name: String,
+    prior: Prior,
+}
+
+impl TryFrom<RawParameter> for Parameter {
+    type Error = PriorError;
+    fn try_from(raw: RawParameter) -> Result<Self, PriorError> {
+        Parameter::new(raw.name, raw.prior)
+    }
+}
+
+/// Unvalidated serde form of [`ParameterSpace`].
+#[derive(Deserialize)]
+struct RawSpace {
+    params: Vec<Parameter>,
+}
+
+impl TryFrom<RawSpace> for ParameterSpace {
+    type Error = PriorError;
+    fn try_from(raw: RawSpace) -> Result<Self, PriorError> {
+        ParameterSpace::new(raw.params)
+    }
 }
 
 impl Parameter {
@@ -328,8 +356,9 @@ impl Parameter {
     }
 }
 
-/// An ordered list of parameters with independent priors.
+/// An ordered list of parameters with independent priors (deserialisation validates it).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "RawSpace")]
 pub struct ParameterSpace {
     params: Vec<Parameter>,
 }

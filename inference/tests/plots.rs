@@ -126,6 +126,25 @@ fn corner_plot_falls_back_to_points_for_few_samples() {
         &opts,
     );
     assert!(bad.is_err());
+    // One column, log axis whose prior range starts at 0 (falls back to the data range).
+    let single = out_dir().join("corner_single.png");
+    let opts = CornerOptions {
+        ranges: Some(vec![(0.0, 1000.0)]),
+        log_scale: vec![true],
+        ..CornerOptions::default()
+    };
+    corner_plot(
+        &single,
+        &names()[2..3],
+        &Series {
+            label: "posterior",
+            columns: &a[2..3],
+        },
+        None,
+        &opts,
+    )
+    .unwrap();
+    assert_eq!(png_size(&single), (240 + 20, 240 + 40));
 }
 
 #[test]

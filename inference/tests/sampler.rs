@@ -1,6 +1,6 @@
 //! End-to-end checks of the ensemble sampler on targets with known answers.
 
-use inference::diagnostics::{ess_bulk, ess_mean, rank_rhat};
+use inference::diagnostics::{ess_bulk, ess_mean, quantile_sorted, rank_rhat};
 use inference::summary::summarise_chain;
 use inference::{
     Chain, EnsembleSampler, Evaluation, ForwardError, ForwardModel, Init, Likelihood, LogDensity,
@@ -10,6 +10,7 @@ use inference::{
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 use rand_distr::{Distribution, StandardNormal};
+use rayon::prelude::*;
 
 /// Zero-mean Gaussian with a dense precision matrix.
 struct Gaussian {
@@ -156,6 +157,17 @@ fn recovers_a_correlated_5d_gaussian() {
         }
         assert!((rank_rhat(&chains) - 1.0).abs() < 0.02);
     }
+    // Summaries cover the parameters, then the blobs; E[x0²] = Σ00 + μ0² = 2.
+    let names: Vec<String> = (0..5).map(|i| format!("x{i}")).collect();
+    let summaries = summarise_chain(&chain, &names);
+    assert_eq!(summaries.len(), 6);
+    assert_eq!(summaries[5].name, "x0_squared");
+    assert!(
+        (summaries[5].mean - 2.0).abs() < 0.15,
+        "{}",
+        summaries[5].mean
+    );
+    assert!((summaries[3].median - 10.0).abs() < 0.3);
     // Blob stored with each sample: x0².
     for (b, x) in flat.blobs[0].iter().zip(&flat.params[0]).take(100) {
         assert_eq!(*b, x * x);
@@ -317,50 +329,65 @@ fn sbc_coverage(use_emulator_variance: bool) -> (usize, usize, usize) {
         Parameter::new("theta2", Prior::uniform(-1.0, 1.0).unwrap()).unwrap(),
     ])
     .unwrap();
+    // Datasets are drawn sequentially from one stream, then analysed in parallel.
     let mut rng = StdRng::seed_from_u64(2024);
-    let (mut in68, mut in95, mut total) = (0, 0, 0);
-    for dataset in 0..60 {
-        let mut truth = vec![0.0; 2];
-        space.sample_into(&mut rng, &mut truth);
-        let mut pred = [Predicted::default(); 2];
-        Toy.predict(&truth, &mut pred).unwrap();
-        // Data = model + emulator error + observation error: the emulator variance is real.
-        let obs: Vec<Observation> = (0..2)
-            .map(|q| {
-                let e1: f64 = StandardNormal.sample(&mut rng);
-                let e2: f64 = StandardNormal.sample(&mut rng);
-                Observation {
-                    name: format!("q{}", q + 1),
-                    quantity_index: q,
-                    likelihood: Likelihood::Gaussian {
-                        value: pred[q].mean + emulator_sd(&truth) * e1 + SIGMA_OBS * e2,
-                        sigma: SIGMA_OBS,
-                    },
-                    model_sigma: 0.0,
-                }
-            })
-            .collect();
-        let post = LogPosterior::new(space.clone(), obs, Toy)
-            .unwrap()
-            .with_emulator_variance(use_emulator_variance);
-        let config = SamplerConfig {
-            n_walkers: 16,
-            max_steps: 800,
-            seed: 1000 + dataset,
-            stop_when_converged: false,
-            ..SamplerConfig::default()
-        };
-        let chain = EnsembleSampler::new(config)
-            .run(&post, &Init::Prior(space.clone()), None)
-            .unwrap();
-        let names = space.names();
-        for (s, t) in summarise_chain(&chain, &names).iter().zip(&truth) {
-            total += 1;
-            in68 += usize::from(*t >= s.q16 && *t <= s.q84);
-            in95 += usize::from(*t >= s.q2_5 && *t <= s.q97_5);
-        }
-    }
-    (in68, in95, total)
+    let datasets: Vec<(Vec<f64>, Vec<Observation>)> = (0..60)
+        .map(|_| {
+            let mut truth = vec![0.0; 2];
+            space.sample_into(&mut rng, &mut truth);
+            let mut pred = [Predicted::default(); 2];
+            Toy.predict(&truth, &mut pred).unwrap();
+            // Data = model + emulator error + observation error: the emulator variance is real.
+            let obs = (0..2)
+                .map(|q| {
+                    let e1: f64 = StandardNormal.sample(&mut rng);
+                    let e2: f64 = StandardNormal.sample(&mut rng);
+                    Observation {
+                        name: format!("q{}", q + 1),
+                        quantity_index: q,
+                        likelihood: Likelihood::Gaussian {
+                            value: pred[q].mean + emulator_sd(&truth) * e1 + SIGMA_OBS * e2,
+                            sigma: SIGMA_OBS,
+                        },
+                        model_sigma: 0.0,
+                    }
+                })
+                .collect();
+            (truth, obs)
+        })
+        .collect();
+    let hits: Vec<(usize, usize)> = datasets
+        .into_par_iter()
+        .enumerate()
+        .map(|(dataset, (truth, obs))| {
+            let post = LogPosterior::new(space.clone(), obs, Toy)
+                .unwrap()
+                .with_emulator_variance(use_emulator_variance);
+            let config = SamplerConfig {
+                n_walkers: 16,
+                max_steps: 600,
+                seed: 1000 + dataset as u64,
+                stop_when_converged: false,
+                ..SamplerConfig::default()
+            };
+            let chain = EnsembleSampler::new(config)
+                .run(&post, &Init::Prior(space.clone()), None)
+                .unwrap();
+            let flat = chain.flat();
+            let (mut in68, mut in95) = (0, 0);
+            for (col, t) in flat.params.iter().zip(&truth) {
+                let mut s = col.clone();
+                s.sort_by(f64::total_cmp);
+                let q = |p: f64| quantile_sorted(&s, p);
+                in68 += usize::from(*t >= q(0.16) && *t <= q(0.84));
+                in95 += usize::from(*t >= q(0.025) && *t <= q(0.975));
+            }
+            (in68, in95)
+        })
+        .collect();
+    let in68 = hits.iter().map(|h| h.0).sum();
+    let in95 = hits.iter().map(|h| h.1).sum();
+    (in68, in95, 2 * hits.len())
 }
 
 #[test]

@@ -566,6 +566,10 @@ fn draw_joint<'b>(
             continue;
         }
         let grid = histogram_2d(x, y, rx, ry, n, ctx.opts.smooth_bins);
+        if grid.iter().flatten().sum::<f64>() <= 0.0 {
+            // Every sample lies outside the axis ranges: nothing to contour.
+            continue;
+        }
         let th = hpd_thresholds(&grid, &HPD_LEVELS);
         let (dx, dy) = ((rx.1 - rx.0) / n as f64, (ry.1 - ry.0) / n as f64);
         if *filled {
