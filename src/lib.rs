@@ -10,3 +10,4 @@ pub mod invert;
 pub mod plot;
 pub mod provenance;
 pub mod sph;
+pub mod target;

@@ -12,7 +12,7 @@ const G: f64 = 6.674_30e-11;
 /// A lattice ball (R = 50 m, spacing 5 m, ρ = 2000) plus 2000 ejecta of 10 kg each at 250 m,
 /// moving outwards on cones about +z: half-angle 70° at 1–3 m/s and 55° at 3–10 m/s. The ball
 /// moves so that the total momentum is that of a 10 kg impactor at 1 km/s along −z.
-/// Returns the csv text and the analytic β (with v_∞ = √(v² − 2GM/r)).
+/// Returns the csv text and the analytic β_A (with v_∞ = √(v² − 2GM/r)).
 fn snapshot() -> (String, f64) {
     let (mut rows, mut ball) = (Vec::new(), Vec::new());
     for i in -10i32..=10 {
@@ -27,20 +27,31 @@ fn snapshot() -> (String, f64) {
     let m_p = 2000.0 * 125.0;
     let mass_ball = m_p * ball.len() as f64;
     let mut rng = Rng::new(11);
-    let (mut p_now, mut p_inf) = ([0.0f64; 3], 0.0f64);
+    let (mut p_now, mut p_inf) = ([0.0f64; 3], [0.0f64; 3]);
     for e in 0..2000 {
         let fast = e % 2 == 1;
-        let speed = if fast { 3.0 + 7.0 * rng.next() } else { 1.0 + 2.0 * rng.next() };
+        let speed = if fast {
+            3.0 + 7.0 * rng.next()
+        } else {
+            1.0 + 2.0 * rng.next()
+        };
         let theta = if fast { 55f64 } else { 70f64 }.to_radians();
-        let phi = std::f64::consts::TAU * rng.next();
-        let d = [theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos()];
+        // Stratified azimuths: the transverse momentum nearly cancels.
+        let phi = std::f64::consts::TAU * (f64::from(e / 2) + rng.next()) / 1000.0;
+        let d = [
+            theta.sin() * phi.cos(),
+            theta.sin() * phi.sin(),
+            theta.cos(),
+        ];
         let v = d.map(|c| speed * c);
         rows.push((d.map(|c| 250.0 * c), v, 10.0));
         for k in 0..3 {
             p_now[k] += 10.0 * v[k];
         }
         let v_inf = (speed * speed - 2.0 * G * mass_ball / 250.0).sqrt();
-        p_inf += 10.0 * v_inf * d[2];
+        for k in 0..3 {
+            p_inf[k] += 10.0 * v_inf * d[k];
+        }
     }
     let u = [0.0, 0.0, -1000.0];
     let v_ball = [0, 1, 2].map(|k| (10.0 * u[k] - p_now[k]) / mass_ball);
@@ -61,8 +72,9 @@ fn snapshot() -> (String, f64) {
             x[0], x[1], x[2], v[0], v[1], v[2]
         );
     }
-    // The ejecta's x and y momenta nearly cancel; β_A uses |p_ej| and Ê ∥ p_ej.
-    (s, 1.0 + p_inf / (10.0 * 1000.0))
+    // β_A = 1 + |p_ej|/(m |U·Ê|) with Ê ∥ p_ej and U along −z.
+    let p2 = p_inf.iter().map(|c| c * c).sum::<f64>();
+    (s, 1.0 + p2 / (10.0 * 1000.0 * p_inf[2].abs()))
 }
 
 fn field(t: &toml::Table, section: &str, key: &str) -> f64 {
@@ -87,7 +99,10 @@ fn analyze_prints_beta_cone_and_masses() {
     let out = ok(&ejecta(dir.path(), &args));
     let t: toml::Table = toml::from_str(&out).unwrap();
     let (a, b) = (field(&t, "beta", "beta_a"), field(&t, "beta", "beta_b"));
-    assert!((a - beta).abs() < 2e-3 * beta, "beta_a {a} vs analytic {beta}");
+    assert!(
+        (a - beta).abs() < 2e-3 * beta,
+        "beta_a {a} vs analytic {beta}"
+    );
     // Same snapshot, conserved momentum: the methods differ only by v_∞ vs v.
     assert!((b - beta).abs() < 2e-2 * beta, "beta_b {b} vs {beta}");
     assert!((field(&t, "beta", "beta_sd") - (a - b).abs()).abs() < 1e-12);
@@ -122,7 +137,11 @@ fn bad_snapshots_fail_cleanly() {
         a.extend(base);
         ejecta(d, &a)
     };
-    fs::write(d.join("bad.csv"), "x,y,z,vx,vy,vz,mass\n0,0,0,0,0,0,1\n0,0,0,0,oops,0,1\n").unwrap();
+    fs::write(
+        d.join("bad.csv"),
+        "x,y,z,vx,vy,vz,mass\n0,0,0,0,0,0,1\n0,0,0,0,oops,0,1\n",
+    )
+    .unwrap();
     let e = fails(&run("bad.csv"));
     assert!(e.contains("line 3") && e.contains("`vy`"), "{e}");
     fs::write(d.join("nomass.csv"), "x,y,z,vx,vy,vz\n0,0,0,0,0,0\n").unwrap();

@@ -8,13 +8,11 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use serde::Serialize;
 
-use crate::diagnostics::beta::{Impact, beta};
-use crate::diagnostics::cone::{ConeSettings, SpeedBand, cone_angles};
-use crate::diagnostics::ejecta::{
-    EscapeSettings, ParticleView, PotentialModel, classify, displaced_mass_kg, ejected_mass_kg,
-    mean_spacing_m,
-};
-use crate::diagnostics::{shape, snapshot};
+use crate::diagnostics::beta::Impact;
+use crate::diagnostics::cone::{ConeSettings, SpeedBand};
+use crate::diagnostics::ejecta::{EscapeSettings, ParticleView, PotentialModel, mean_spacing_m};
+use crate::diagnostics::evaluate::{Displacement, Settings as EvalSettings, evaluate};
+use crate::diagnostics::snapshot;
 use crate::provenance;
 use crate::sph::gravity::G_SI;
 
@@ -236,7 +234,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
     let u = dir.map(|c| args.impact_speed_m_s * c / n_dir);
     let axis = match &args.cone_axis {
         Some(t) => parse_vec3("cone-axis", t)?,
-        None => dir.map(|c| -c),
+        None => dir.map(|c| 0.0 - c),
     };
     let bands = parse_bands(&args.bands)?;
     let snap = snapshot::read(&args.snapshot)?;
@@ -252,25 +250,22 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
         },
         PotentialArg::PointMass => PotentialModel::PointMass,
     };
-    let settings = EscapeSettings {
+    let escape = EscapeSettings {
         potential,
         g: G_SI,
         max_iterations: 50,
     };
-    let c = classify(&view, &settings).context("bound/escaping split failed")?;
     let impact = Impact {
         impactor_mass_kg: args.impactor_mass_kg,
         impact_velocity_ms: u,
         initial_target_velocity_ms: [0.0; 3],
     };
-    let b = beta(&view, &c, &impact).context("beta failed")?;
     let total_mass: f64 = snap.mass_kg.iter().sum();
     let target_mass = args.target_mass_kg.unwrap_or(total_mass);
     if !(target_mass.is_finite() && target_mass > 0.0) {
         bail!("--target-mass-kg {target_mass} must be > 0");
     }
-    let m_ej = ejected_mass_kg(&view, &c);
-    let (displaced, threshold) = match &args.initial {
+    let initial = match &args.initial {
         Some(path) => {
             let init = snapshot::read(path)?;
             let threshold = match (args.displacement_threshold_m, &init.density_kgm3) {
@@ -282,26 +277,36 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
                     path.display()
                 ),
             };
-            let d = displaced_mass_kg(&view, &c, &init.position_m, threshold)
-                .with_context(|| format!("displaced mass against {}", path.display()))?;
-            (Some(d), Some(threshold))
+            Some((init.position_m, threshold))
         }
-        None => (None, None),
+        None => None,
     };
-    let bound: Vec<bool> = c.escaping.iter().map(|&e| !e).collect();
-    let sh = shape::shape(&snap.position_m, &snap.mass_kg, &bound).context("shape failed")?;
-    let cone_settings = ConeSettings {
-        plane_half_width_deg: args.plane_half_width_deg,
-        ..ConeSettings::around(axis)
+    let threshold = initial.as_ref().map(|i| i.1);
+    let settings = EvalSettings {
+        escape,
+        impact,
+        cone: ConeSettings {
+            plane_half_width_deg: args.plane_half_width_deg,
+            ..ConeSettings::around(axis)
+        },
+        bands,
     };
-    let cones = cone_angles(
-        &c.relative_velocity_ms,
-        &snap.mass_kg,
-        &c.escaping,
-        &bands,
-        &cone_settings,
+    let d = evaluate(
+        &view,
+        &settings,
+        initial.as_ref().map(|(x0, t)| Displacement {
+            initial_position_m: x0,
+            threshold_m: *t,
+        }),
     )
-    .context("cone angle failed")?;
+    .with_context(|| format!("diagnostics of {}", args.snapshot.display()))?;
+    let (c, b, sh, m_ej, displaced) = (
+        &d.classification,
+        &d.beta,
+        &d.shape,
+        d.ejected_mass_kg,
+        d.displaced_mass_kg,
+    );
 
     let summary = Summary {
         provenance: Provenance {
@@ -350,7 +355,8 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
             iterations: c.iterations,
             converged: c.converged,
         },
-        cone: cones
+        cone: d
+            .cones
             .iter()
             .map(|k| ConeOut {
                 lo_m_s: k.band.lo_ms,

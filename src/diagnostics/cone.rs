@@ -107,7 +107,11 @@ pub fn cone_angles(
     let ra = dot(r, axis);
     let e1 = unit(
         "cone reference (component orthogonal to the axis)",
-        [r[0] - ra * axis[0], r[1] - ra * axis[1], r[2] - ra * axis[2]],
+        [
+            r[0] - ra * axis[0],
+            r[1] - ra * axis[1],
+            r[2] - ra * axis[2],
+        ],
     )?;
     let e2 = cross(axis, e1);
     check_value(
@@ -119,7 +123,12 @@ pub fn cone_angles(
     let sin_slab = s.plane_half_width_deg.to_radians().sin();
     let mut out = Vec::with_capacity(bands.len());
     for &band in bands {
-        check_value("band lower edge (m/s)", band.lo_ms, band.lo_ms >= 0.0, "must be >= 0")?;
+        check_value(
+            "band lower edge (m/s)",
+            band.lo_ms,
+            band.lo_ms >= 0.0,
+            "must be >= 0",
+        )?;
         if band.hi_ms.is_nan() || band.hi_ms <= band.lo_ms {
             return Err(DiagnosticsError::Invalid {
                 key: "band upper edge (m/s)",
@@ -133,7 +142,8 @@ pub fn cone_angles(
                 selected[i] && sp > band.lo_ms && sp <= band.hi_ms
             })
             .collect();
-        let mass: f64 = members.iter().map(|&i| mass_kg[i]).sum();
+        // fold from +0.0: an empty f64 `sum` is −0.0.
+        let mass = members.iter().fold(0.0, |acc, &i| acc + mass_kg[i]);
         let mut omega_plane = [None, None];
         for (slot, (e_in, e_normal)) in [(e1, e2), (e2, e1)].into_iter().enumerate() {
             let (mut plus, mut minus) = (Vec::new(), Vec::new());
@@ -155,8 +165,8 @@ pub fn cone_angles(
             }
         }
         let available: Vec<f64> = omega_plane.iter().flatten().copied().collect();
-        let omega = (!available.is_empty())
-            .then(|| available.iter().sum::<f64>() / available.len() as f64);
+        let omega =
+            (!available.is_empty()).then(|| available.iter().sum::<f64>() / available.len() as f64);
         let theta: Vec<(f64, f64)> = members
             .iter()
             .map(|&i| {
@@ -187,7 +197,11 @@ mod tests {
     /// 2° Gaussian scatter, uniform azimuth, speeds log-uniform in 0.1–10 m/s.
     fn synthetic(axis: [f64; 3], seed: u64) -> (Vec<[f64; 3]>, Vec<f64>) {
         let a = unit("axis", axis).unwrap();
-        let helper = if a[2].abs() > 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 0.0, 1.0] };
+        let helper = if a[2].abs() > 0.9 {
+            [1.0, 0.0, 0.0]
+        } else {
+            [0.0, 0.0, 1.0]
+        };
         let e1 = unit("e1", cross(a, helper)).unwrap();
         let e2 = cross(a, e1);
         let mut rng = StdRng::seed_from_u64(seed);
@@ -209,8 +223,14 @@ mod tests {
     #[test]
     fn synthetic_cone_angles_are_recovered() {
         let bands = [
-            SpeedBand { lo_ms: 0.1, hi_ms: 1.0 },
-            SpeedBand { lo_ms: 1.0, hi_ms: 10.0 },
+            SpeedBand {
+                lo_ms: 0.1,
+                hi_ms: 1.0,
+            },
+            SpeedBand {
+                lo_ms: 1.0,
+                hi_ms: 10.0,
+            },
         ];
         for (axis, seed) in [([0.0, 0.0, 1.0], 1), ([0.3, -0.5, 0.8], 2)] {
             let (v, m) = synthetic(axis, seed);
@@ -220,22 +240,36 @@ mod tests {
                 let omega = b.omega_deg.unwrap();
                 // The 15° slab takes velocities slightly out of the plane, whose in-plane
                 // projection is a little closer to the axis: a bias of < 1° at these angles.
-                assert!((omega - expect).abs() < 1.5, "ω = {omega}, expected {expect}");
+                assert!(
+                    (omega - expect).abs() < 1.5,
+                    "ω = {omega}, expected {expect}"
+                );
                 for w in b.omega_plane_deg {
                     assert!((w.unwrap() - expect).abs() < 2.0);
                 }
                 let axi = b.omega_axisymmetric_deg.unwrap();
-                assert!((axi - expect).abs() < 0.5, "2θ50 = {axi}, expected {expect}");
+                assert!(
+                    (axi - expect).abs() < 0.5,
+                    "2θ50 = {axi}, expected {expect}"
+                );
             }
         }
     }
 
     #[test]
     fn unselected_and_out_of_band_material_is_ignored() {
-        let v = vec![[1.0, 0.0, 1.0], [-1.0, 0.0, 1.0], [0.0, 0.0, 5.0], [0.0, 3.0, 0.1]];
+        let v = vec![
+            [1.0, 0.0, 1.0],
+            [-1.0, 0.0, 1.0],
+            [0.0, 0.0, 5.0],
+            [0.0, 3.0, 0.1],
+        ];
         let m = vec![1.0; 4];
         let sel = vec![true, true, true, false];
-        let bands = [SpeedBand { lo_ms: 1.0, hi_ms: 2.0 }];
+        let bands = [SpeedBand {
+            lo_ms: 1.0,
+            hi_ms: 2.0,
+        }];
         let s = ConeSettings {
             axis: [0.0, 0.0, 1.0],
             reference: [1.0, 0.0, 0.0],
@@ -246,7 +280,10 @@ mod tests {
         assert!((out[0].omega_plane_deg[0].unwrap() - 90.0).abs() < 1e-9);
         assert_eq!(out[0].omega_plane_deg[1], None);
         assert!((out[0].omega_deg.unwrap() - 90.0).abs() < 1e-9);
-        let bad = [SpeedBand { lo_ms: 2.0, hi_ms: 1.0 }];
+        let bad = [SpeedBand {
+            lo_ms: 2.0,
+            hi_ms: 1.0,
+        }];
         assert!(cone_angles(&v, &m, &sel, &bad, &s).is_err());
         let parallel = ConeSettings {
             reference: [0.0, 0.0, 2.0],

@@ -83,10 +83,20 @@ impl ParticleView<'_> {
             return Err(DiagnosticsError::Empty("the snapshot has no particles"));
         }
         for i in 0..n {
-            check_value("mass_kg", self.mass_kg[i], self.mass_kg[i] > 0.0, "must be > 0")?;
+            check_value(
+                "mass_kg",
+                self.mass_kg[i],
+                self.mass_kg[i] > 0.0,
+                "must be > 0",
+            )?;
             for k in 0..3 {
                 check_value("position_m", self.position_m[i][k], true, "must be finite")?;
-                check_value("velocity_ms", self.velocity_ms[i][k], true, "must be finite")?;
+                check_value(
+                    "velocity_ms",
+                    self.velocity_ms[i][k],
+                    true,
+                    "must be finite",
+                )?;
             }
         }
         Ok(())
@@ -145,7 +155,12 @@ pub fn classify(p: &ParticleView, s: &EscapeSettings) -> Result<Classification, 
             opening_angle > 0.0 && opening_angle <= 1.0,
             "must be in (0, 1]",
         )?;
-        check_value("softening_m", softening_m, softening_m >= 0.0, "must be >= 0")?;
+        check_value(
+            "softening_m",
+            softening_m,
+            softening_m >= 0.0,
+            "must be >= 0",
+        )?;
     }
     let n = p.len();
     let mut bound = vec![true; n];
@@ -250,10 +265,10 @@ fn bound_potential(
 
 /// Mass (kg) of the escaping particles.
 pub fn ejected_mass_kg(p: &ParticleView, c: &Classification) -> f64 {
+    // fold from +0.0: an empty f64 `sum` is −0.0.
     (0..p.len())
         .filter(|&i| c.escaping[i])
-        .map(|i| p.mass_kg[i])
-        .sum()
+        .fold(0.0, |acc, i| acc + p.mass_kg[i])
 }
 
 /// Mass (kg) of bound particles that moved more than `threshold_m` from their initial
@@ -268,11 +283,11 @@ pub fn displaced_mass_kg(
     check_len("initial_position_m", p.len(), initial_position_m.len())?;
     check_value("threshold_m", threshold_m, threshold_m > 0.0, "must be > 0")?;
     let mut m = 0.0;
-    for i in 0..p.len() {
-        let (x, x0) = (p.position_m[i], initial_position_m[i]);
-        for c0 in x0 {
+    for (i, x0) in initial_position_m.iter().enumerate() {
+        for &c0 in x0 {
             check_value("initial_position_m", c0, true, "must be finite")?;
         }
+        let x = p.position_m[i];
         let d = (0..3).map(|k| (x[k] - x0[k]).powi(2)).sum::<f64>().sqrt();
         if !c.escaping[i] && d > threshold_m {
             m += p.mass_kg[i];
@@ -286,7 +301,9 @@ pub fn displaced_mass_kg(
 pub fn mean_spacing_m(mass_kg: &[f64], density_kgm3: &[f64]) -> Result<f64, DiagnosticsError> {
     check_len("density_kgm3", mass_kg.len(), density_kgm3.len())?;
     if mass_kg.is_empty() {
-        return Err(DiagnosticsError::Empty("no particles to measure the spacing of"));
+        return Err(DiagnosticsError::Empty(
+            "no particles to measure the spacing of",
+        ));
     }
     let mut sum = 0.0;
     for (&m, &rho) in mass_kg.iter().zip(density_kgm3) {

@@ -9,6 +9,7 @@
 pub mod beta;
 pub mod cone;
 pub mod ejecta;
+pub mod evaluate;
 pub mod shape;
 pub mod snapshot;
 pub mod timeseries;

@@ -93,7 +93,11 @@ mod tests {
         for (got, want) in s.semi_axes_m.iter().zip([a, b, c]) {
             assert!((got - want).abs() / want < 5e-3, "{got} vs {want}");
         }
-        assert!((s.axis_ratio_ab - a / b).abs() < 2e-3, "{}", s.axis_ratio_ab);
+        assert!(
+            (s.axis_ratio_ab - a / b).abs() < 2e-3,
+            "{}",
+            s.axis_ratio_ab
+        );
         assert!((s.axis_ratio_bc - b / c).abs() < 5e-3);
         assert!(shape(&x[..3], &m[..3], &sel[..3]).is_err());
     }

@@ -202,11 +202,21 @@ mod tests {
         let e = p("x,y,z,vx,vy,vz,mass\n0,0,0,0,0,0,1\n0,0,zero,0,0,0,1\n")
             .unwrap_err()
             .to_string();
-        assert!(e.contains("line 3") && e.contains("`z`") && e.contains("\"zero\""), "{e}");
-        let e = p("x,y,z,vx,vy,vz,mass\n0,0,0,0,0,0,-1\n").unwrap_err().to_string();
+        assert!(
+            e.contains("line 3") && e.contains("`z`") && e.contains("\"zero\""),
+            "{e}"
+        );
+        let e = p("x,y,z,vx,vy,vz,mass\n0,0,0,0,0,0,-1\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("line 2") && e.contains("`mass`"), "{e}");
-        let e = p("x,y,z,vx,vy,vz,mass\n0,0,0,0,0,0\n").unwrap_err().to_string();
+        let e = p("x,y,z,vx,vy,vz,mass\n0,0,0,0,0,0\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("line 2") && e.contains("6 fields"), "{e}");
-        assert!(matches!(p("x,y,z,vx,vy,vz,mass\n"), Err(SnapshotError::Empty { .. })));
+        assert!(matches!(
+            p("x,y,z,vx,vy,vz,mass\n"),
+            Err(SnapshotError::Empty { .. })
+        ));
     }
 }

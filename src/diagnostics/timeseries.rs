@@ -7,7 +7,9 @@ use super::{DiagnosticsError, check_len, check_value};
 fn check_series(times_s: &[f64], values: &[f64]) -> Result<(), DiagnosticsError> {
     check_len("values", times_s.len(), values.len())?;
     if times_s.len() < 2 {
-        return Err(DiagnosticsError::Empty("a time series needs at least two samples"));
+        return Err(DiagnosticsError::Empty(
+            "a time series needs at least two samples",
+        ));
     }
     for (i, (&t, &v)) in times_s.iter().zip(values).enumerate() {
         check_value("time_s", t, i == 0 || t > times_s[i - 1], "must increase")?;
@@ -98,8 +100,8 @@ mod tests {
         // Up to t = 200 s it still grows by 1 − (1 − e^{−2})/(1 − e^{−1.6}) ≈ 8 % over 40 s.
         let p = plateau(&t[..=20], &v[..=20], 40.0, 0.02).unwrap();
         assert!(!p.reached);
-        let expect = ((1.0 - (-1.6f64).exp()) - (1.0 - (-2.0f64).exp())).abs()
-            / (1.0 - (-2.0f64).exp());
+        let expect =
+            ((1.0 - (-1.6f64).exp()) - (1.0 - (-2.0f64).exp())).abs() / (1.0 - (-2.0f64).exp());
         assert!((p.max_relative_change - expect).abs() < 1e-12);
         // A window longer than the run is never a plateau.
         assert!(!plateau(&t[..3], &v[..3], 100.0, 1.0).unwrap().reached);

@@ -29,7 +29,7 @@ pub fn loo_figure(path: &Path, panels: &[LooPanel]) -> Result<()> {
     if panels.is_empty() {
         return Err(anyhow!("no outputs to plot"));
     }
-    super::register_fonts()?;
+    inference::plot::ensure_fonts()?;
     let width = 480 * panels.len() as u32;
     let root = BitMapBackend::new(path, (width, 500)).into_drawing_area();
     root.fill(&WHITE).map_err(plot_err)?;

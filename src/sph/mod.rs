@@ -4,10 +4,12 @@
 //! [`interactions`] (pure pair terms), [`derivatives`] (the loops), [`integrator`] (time step),
 //! [`conservation`] (diagnostics).
 
+pub mod artificial_stress;
 pub mod conservation;
 pub mod derivatives;
 pub mod eos;
 pub mod exact;
+pub mod fracture;
 pub mod gravity;
 pub mod integrator;
 pub mod interactions;
@@ -17,6 +19,7 @@ pub mod material;
 pub mod material_table;
 pub mod neighbours;
 pub mod particles;
+pub mod porosity;
 pub mod run;
 pub mod scenario;
 pub mod strength;

@@ -98,14 +98,15 @@ pub fn find_neighbours(
             }
         }
     }
-    // Cell edge = 2 × median h: a typical particle searches its 3^d adjacent cells, and the few
-    // with a large h (hot, rarefied regions) search as many cells as their support needs, so one
-    // large h no longer turns the search into O(N²). The grid is coarsened when the box is
-    // sparse (far-flung ejecta) so it never dwarfs the particle count.
+    // Cell edge = median h: a typical particle searches the 5^d cells around its own (a tighter
+    // fit to the 2h sphere than 3^d cells of edge 2h: 125 h³ against 216 h³ scanned in 3D), and
+    // the few with a large h (hot, rarefied regions) search as many cells as their support
+    // needs, so one large h never turns the search into O(N²). The grid is coarsened when the
+    // box is sparse (far-flung ejecta) so it never dwarfs the particle count.
     let mut sorted_h = h_m.to_vec();
     let mid = n / 2;
     let (_, median, _) = sorted_h.select_nth_unstable_by(mid, f64::total_cmp);
-    let mut cell = 2.0 * *median;
+    let mut cell = *median;
     let max_cells = (8 * n).max(64) as f64;
     let mut dims = [1usize; 3];
     loop {
@@ -147,6 +148,14 @@ pub fn find_neighbours(
         sorted[fill[c]] = i as u32;
         fill[c] += 1;
     }
+    // Positions and h copied in cell order, so the candidate scan reads memory sequentially.
+    let packed: Vec<[f64; 4]> = sorted
+        .iter()
+        .map(|&j| {
+            let x = position_m[j as usize];
+            [x[0], x[1], x[2], h_m[j as usize]]
+        })
+        .collect();
 
     // Gather pass: i finds every j with r < 2h_i and keeps those with r < h_i + h_j. A pair with
     // 2h_i ≤ r < h_i + h_j (so h_j > h_i) is invisible to i; j finds it and emits the reverse
@@ -181,20 +190,16 @@ pub fn find_neighbours(
                 for cz in z0..=z1 {
                     for cy in y0..=y1 {
                         let row = (cz * dims[1] + cy) * dims[0];
-                        for &j in &sorted[start[row + x0]..start[row + x1 + 1]] {
-                            let j_ = j as usize;
-                            if j_ == i {
-                                continue;
-                            }
-                            let xj = position_m[j_];
-                            let dx = xi[0] - xj[0];
-                            let dy = xi[1] - xj[1];
-                            let dz = xi[2] - xj[2];
+                        let (a, b) = (start[row + x0], start[row + x1 + 1]);
+                        for (q, &j) in packed[a..b].iter().zip(&sorted[a..b]) {
+                            let dx = xi[0] - q[0];
+                            let dy = xi[1] - q[1];
+                            let dz = xi[2] - q[2];
                             let r2 = dx * dx + dy * dy + dz * dz;
-                            if r2 >= reach * reach {
+                            if r2 >= reach * reach || j as usize == i {
                                 continue;
                             }
-                            let h_j = h_m[j_];
+                            let h_j = q[3];
                             let s = h_i + h_j;
                             if r2 < s * s {
                                 idx.push(j);

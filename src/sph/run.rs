@@ -13,7 +13,7 @@ use sha2::{Digest, Sha256};
 
 use super::conservation::Conserved;
 use super::integrator::{Limiter, Simulation, SolverError, TimeStepLimit};
-use super::io::{checkpoint, csv, material_names, vtu, write_atomic};
+use super::io::{checkpoint, csv, material_names, push_number, vtu, write_atomic};
 use super::scenario::{Scenario, ScenarioError, SnapshotFormat};
 
 /// Command-line level options of a run.
@@ -119,9 +119,8 @@ fn log_row(sim: &Simulation, last: Option<&TimeStepLimit>) -> String {
         Some(l) => (l.dt_s, l.limiter.to_string(), l.particle.to_string()),
         None => (0.0, String::new(), String::new()),
     };
-    format!(
-        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
-        sim.step,
+    let mut s = sim.step.to_string();
+    for v in [
         sim.time_s,
         dt,
         c.kinetic_energy_j,
@@ -134,9 +133,12 @@ fn log_row(sim: &Simulation, last: Option<&TimeStepLimit>) -> String {
         c.angular_momentum_kgm2s[1],
         c.angular_momentum_kgm2s[2],
         c.mass_kg,
-        lim,
-        part
-    )
+    ] {
+        s.push(',');
+        push_number(&mut s, v);
+    }
+    let _ = writeln!(s, ",{lim},{part}");
+    s
 }
 
 struct Outputs {

@@ -33,7 +33,9 @@ fn table(n: usize) -> TrainingTable {
 
 fn bench_fit(c: &mut Criterion) {
     let mut g = c.benchmark_group("fit_5in_3out");
-    g.sample_size(10).warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(8));
+    g.sample_size(10)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(8));
     for n in SIZES {
         let t = table(n);
         g.bench_with_input(BenchmarkId::from_parameter(n), &t, |b, t| {
@@ -56,7 +58,8 @@ fn bench_predict(c: &mut Criterion) {
         g.bench_function(BenchmarkId::new("single_point", n), |b| {
             b.iter(|| {
                 k = (k + 1) % pts.len();
-                s.predict_into(black_box(&pts[k]), &mut scratch, &mut out).unwrap();
+                s.predict_into(black_box(&pts[k]), &mut scratch, &mut out)
+                    .unwrap();
                 black_box(&out);
             })
         });
@@ -70,11 +73,12 @@ fn bench_predict(c: &mut Criterion) {
     g.finish();
     let mut g = c.benchmark_group("predict_batch_1000_3out");
     let many = maximin_latin_hypercube(1000, 5, 1, 8);
-    for n in [200usize] {
-        let (s, _) = Surrogate::train(&table(n), &TrainOptions::default()).unwrap();
-        g.throughput(Throughput::Elements(1000));
-        g.bench_function(BenchmarkId::from_parameter(n), |b| b.iter(|| black_box(s.predict_batch(&many).unwrap())));
-    }
+    let n = 200usize;
+    let (s, _) = Surrogate::train(&table(n), &TrainOptions::default()).unwrap();
+    g.throughput(Throughput::Elements(1000));
+    g.bench_function(BenchmarkId::from_parameter(n), |b| {
+        b.iter(|| black_box(s.predict_batch(&many).unwrap()))
+    });
     g.finish();
 }
 

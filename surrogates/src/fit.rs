@@ -370,6 +370,9 @@ fn eval_inner(
     Ok((f, grad))
 }
 
+/// A cached evaluation: (φ, objective, gradient).
+type Evaluation = (Vec<f64>, f64, Vec<f64>);
+
 struct Tracker {
     best: Option<(Vec<f64>, f64)>,
     evals: usize,
@@ -381,7 +384,7 @@ struct Objective<'p, 'a> {
     lo: Vec<f64>,
     hi: Vec<f64>,
     ws: RefCell<Workspace>,
-    cache: RefCell<Option<(Vec<f64>, f64, Vec<f64>)>>,
+    cache: RefCell<Option<Evaluation>>,
     tracker: &'p RefCell<Tracker>,
 }
 
@@ -400,10 +403,10 @@ impl Objective<'_, '_> {
     }
 
     fn eval(&self, phi: &[f64]) -> Result<(f64, Vec<f64>), ArgminError> {
-        if let Some((t, f, g)) = self.cache.borrow().as_ref() {
-            if t.as_slice() == phi {
-                return Ok((*f, g.clone()));
-            }
+        if let Some((t, f, g)) = self.cache.borrow().as_ref()
+            && t.as_slice() == phi
+        {
+            return Ok((*f, g.clone()));
         }
         if phi.iter().any(|v| !v.is_finite()) {
             return Err(ArgminError::msg("non-finite parameters"));

@@ -176,8 +176,32 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// Solve `L x = b` in place; `l` is `n × n` column-major lower triangular.
+///
+/// Column-oriented (axpy) substitution. On x86-64 with AVX2 a copy compiled for AVX2 is used
+/// (wider vectors, *no* FMA contraction), which performs exactly the same IEEE operations in the
+/// same order, so results are bitwise identical on every machine.
 #[inline]
 pub(crate) fn forward_solve(l: &[f64], n: usize, x: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked above).
+            unsafe { forward_solve_avx2(l, n, x) };
+            return;
+        }
+    }
+    forward_solve_generic(l, n, x)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn forward_solve_avx2(l: &[f64], n: usize, x: &mut [f64]) {
+    forward_solve_generic(l, n, x)
+}
+
+#[inline(always)]
+fn forward_solve_generic(l: &[f64], n: usize, x: &mut [f64]) {
+    assert!(l.len() >= n * n && x.len() >= n);
     for j in 0..n {
         let col = &l[j * n..(j + 1) * n];
         let xj = x[j] / col[j];

@@ -32,6 +32,9 @@
 //! ```
 
 #![warn(missing_docs)]
+// Numerical kernels index several arrays with one loop variable, and `!(x > 0.0)` is used on
+// purpose so that NaN fails the check.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod error;
 pub mod fit;

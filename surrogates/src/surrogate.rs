@@ -40,7 +40,7 @@ pub struct TrainOptions {
     pub provenance: Provenance,
     /// L-BFGS iteration limit per start (default 200), see [`crate::fit::fit_all`].
     pub max_iters: u64,
-    /// Iterations of the screening phase run by every start (default 20).
+    /// Iterations of the screening phase run by every start (default 15).
     pub screen_iters: u64,
     /// Best unconverged starts polished after screening (default 3).
     pub n_polish: usize,
@@ -59,7 +59,7 @@ impl Default for TrainOptions {
             output_units: Vec::new(),
             provenance: Provenance::default(),
             max_iters: 200,
-            screen_iters: 20,
+            screen_iters: 15,
             n_polish: 3,
         }
     }
@@ -170,7 +170,7 @@ pub struct OutputFitReport {
     pub jitter_relative: f64,
     /// Log marginal likelihood at the optimum (standardised space).
     pub log_marginal_likelihood: f64,
-    /// Log posterior (likelihood + priors) at the optimum, divided by nothing.
+    /// Log posterior (log marginal likelihood + log priors, up to the priors' constants) at the optimum.
     pub log_posterior: f64,
     /// GLS mean coefficients (standardised units).
     pub mean_coefficients: Vec<f64>,
@@ -523,13 +523,13 @@ impl Surrogate {
                     format!("training values of output {o} are invalid"),
                 ));
             }
-            if let Some(sd) = &t.y_sd[o] {
-                if sd.len() != n || sd.iter().any(|v| !v.is_finite() || *v < 0.0) {
-                    return Err(bad_model(
-                        path,
-                        format!("known sds of output {o} are invalid"),
-                    ));
-                }
+            if let Some(sd) = &t.y_sd[o]
+                && (sd.len() != n || sd.iter().any(|v| !v.is_finite() || *v < 0.0))
+            {
+                return Err(bad_model(
+                    path,
+                    format!("known sds of output {o} are invalid"),
+                ));
             }
             let r = &file.outputs[o];
             let h = &r.hyperparameters;
@@ -701,13 +701,25 @@ impl Surrogate {
         Ok(())
     }
 
-    /// Predict all outputs at `x` into `out` (length `n_outputs`) without allocating.
+    /// Predict all outputs at `x` into `out` without allocating (the hot path: one kernel
+    /// vector and one triangular solve per output). `out` must hold at least
+    /// [`Surrogate::n_outputs`] elements; `scratch` comes from [`Surrogate::scratch`] (a scratch
+    /// of another model is resized on first use).
     pub fn predict_into(
         &self,
         x: &[f64],
         scratch: &mut PredictScratch,
         out: &mut [Prediction],
     ) -> Result<(), SurrogateError> {
+        assert!(
+            out.len() >= self.n_outputs(),
+            "predict_into: output slice holds {} predictions, the model has {} outputs",
+            out.len(),
+            self.n_outputs()
+        );
+        if scratch.u.len() < self.n_inputs() {
+            scratch.u.resize(self.n_inputs(), 0.0);
+        }
         self.to_unit(x, &mut scratch.u)?;
         for (o, gp) in self.gps.iter().enumerate() {
             let (ms, vs) = gp.predict(&scratch.u, &mut scratch.gp);

@@ -560,10 +560,13 @@ impl TrainingTable {
     pub fn y_sd(&self, o: usize) -> Option<&[f64]> {
         self.y_sd[o].as_deref()
     }
-    pub(crate) fn parts(&self) -> (&[Vec<f64>], &[Vec<f64>], &[Option<Vec<f64>>]) {
+    pub(crate) fn parts(&self) -> TableParts<'_> {
         (&self.x, &self.y, &self.y_sd)
     }
 }
+
+/// (inputs, outputs, known sds) of a table.
+pub(crate) type TableParts<'a> = (&'a [Vec<f64>], &'a [Vec<f64>], &'a [Option<Vec<f64>>]);
 
 #[derive(Default)]
 struct RawRows {

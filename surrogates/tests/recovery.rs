@@ -136,3 +136,34 @@ fn noisy_data_with_known_sd() {
     let c = loo.outputs[0].coverage95;
     assert!((0.85..=1.0).contains(&c), "LOO coverage {c}");
 }
+
+/// Hyperparameters at a bound are reported as warnings: an input the output does not depend on
+/// (lengthscale at the upper bound) and noise-free data (noise at the lower bound).
+#[test]
+fn bound_hits_are_reported() {
+    let x = design(40, 3, 2);
+    let g = |r: &[f64]| (2.0 * r[0]).sin() + r[1];
+    let t = table(&x, &["g"], &[&g]);
+    let (_, rep) = Surrogate::train(
+        &t,
+        &TrainOptions {
+            n_starts: 10,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let w = &rep.outputs[0].warnings;
+    assert!(
+        w.iter()
+            .any(|m| m.contains("'x3'") && m.contains("upper bound")),
+        "{w:?}"
+    );
+    assert!(!w.iter().any(|m| m.contains("'x1'")), "{w:?}");
+    assert!(
+        w.iter()
+            .any(|m| m.contains("noise variance is at its lower bound")),
+        "{w:?}"
+    );
+    let ls = &rep.outputs[0].lengthscales;
+    assert!(ls[2] > 19.0 && ls[0] < 5.0, "{ls:?}");
+}

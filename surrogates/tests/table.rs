@@ -1,10 +1,16 @@
 //! Bad input gives typed errors naming row and column; failed runs are reported and excluded;
 //! duplicates are merged.
 mod common;
-use surrogates::{InputTransform, OutputTransform, Surrogate, SurrogateError, TableSpec, TrainOptions, TrainingTable};
+use surrogates::{
+    InputTransform, OutputTransform, Surrogate, SurrogateError, TableSpec, TrainOptions,
+    TrainingTable,
+};
 
 fn spec(inputs: &[&str], outputs: &[&str]) -> TableSpec {
-    TableSpec { inputs: inputs.iter().map(|s| s.to_string()).collect(), outputs: outputs.iter().map(|s| s.to_string()).collect() }
+    TableSpec {
+        inputs: inputs.iter().map(|s| s.to_string()).collect(),
+        outputs: outputs.iter().map(|s| s.to_string()).collect(),
+    }
 }
 
 fn read(csv: &str, sp: &TableSpec) -> Result<TrainingTable, SurrogateError> {
@@ -40,7 +46,10 @@ fn ragged_row_names_the_row() {
         Err(SurrogateError::MalformedCsv { row, line, message }) => {
             assert_eq!(row, 7);
             assert_eq!(line, Some(8));
-            assert!(message.contains("4 fields") && message.contains('6'), "{message}");
+            assert!(
+                message.contains("4 fields") && message.contains('6'),
+                "{message}"
+            );
         }
         other => panic!("{other:?}"),
     }
@@ -48,20 +57,37 @@ fn ragged_row_names_the_row() {
 
 #[test]
 fn non_numeric_value_names_row_and_column() {
-    let csv = good_csv(6).replace("run2,", "run2,").replacen(",ok\nrun3,", ",ok\nrun3,", 1);
+    let csv = good_csv(6);
     let csv = csv.replace("run4,0.6666666666666666", "run4,zero point six");
     match read(&csv, &spec(&["a", "b"], &["y"])) {
         Err(e @ SurrogateError::NonNumeric { .. }) => {
-            let SurrogateError::NonNumeric { row, ref column, ref value } = e else { unreachable!() };
-            assert_eq!((row, column.as_str(), value.as_str()), (5, "a", "zero point six"));
+            let SurrogateError::NonNumeric {
+                row,
+                ref column,
+                ref value,
+            } = e
+            else {
+                unreachable!()
+            };
+            assert_eq!(
+                (row, column.as_str(), value.as_str()),
+                (5, "a", "zero point six")
+            );
             let msg = e.to_string();
             assert!(msg.contains("row 5") && msg.contains("'a'"), "{msg}");
         }
         other => panic!("{other:?}"),
     }
     // Non-numeric text in an output is an error too (not a silent failed run).
-    let csv = good_csv(6).replace(",ok\nrun3,0.5,", ",ok\nrun3,0.5,").replacen("run1,0.16666666666666666,0.16666666666666666,", "run1,0.16666666666666666,0.16666666666666666,abc", 1);
-    assert!(matches!(read(&csv, &spec(&["a", "b"], &["y"])), Err(SurrogateError::NonNumeric { row: 2, .. })));
+    let csv = good_csv(6).replacen(
+        "run1,0.16666666666666666,0.16666666666666666,",
+        "run1,0.16666666666666666,0.16666666666666666,abc",
+        1,
+    );
+    assert!(matches!(
+        read(&csv, &spec(&["a", "b"], &["y"])),
+        Err(SurrogateError::NonNumeric { row: 2, .. })
+    ));
 }
 
 #[test]
@@ -69,7 +95,10 @@ fn unknown_column_lists_available_columns() {
     match read(&good_csv(6), &spec(&["a", "c"], &["y"])) {
         Err(e @ SurrogateError::UnknownColumn { .. }) => {
             let msg = e.to_string();
-            assert!(msg.contains("'c'") && msg.contains("id, a, b, y, z, status"), "{msg}");
+            assert!(
+                msg.contains("'c'") && msg.contains("id, a, b, y, z, status"),
+                "{msg}"
+            );
         }
         other => panic!("{other:?}"),
     }
@@ -82,7 +111,11 @@ fn constant_input_column_is_rejected() {
         csv += &format!("{},{},{}\n", i, 2.5, i * i);
     }
     match read(&csv, &spec(&["a", "b"], &["y"])) {
-        Err(SurrogateError::ConstantInput { column, value, n_used }) => {
+        Err(SurrogateError::ConstantInput {
+            column,
+            value,
+            n_used,
+        }) => {
             assert_eq!((column.as_str(), value, n_used), ("b", 2.5, 6));
         }
         other => panic!("{other:?}"),
@@ -92,16 +125,25 @@ fn constant_input_column_is_rejected() {
 #[test]
 fn too_few_rows() {
     match read(&good_csv(3), &spec(&["a", "b"], &["y"])) {
-        Err(SurrogateError::TooFewRows { usable, required, n_inputs, .. }) => {
+        Err(SurrogateError::TooFewRows {
+            usable,
+            required,
+            n_inputs,
+            ..
+        }) => {
             assert_eq!((usable, required, n_inputs), (3, 4, 2));
         }
         other => panic!("{other:?}"),
     }
     // Failed runs do not count as usable.
-    let csv = good_csv(5).replace("run0,0,0,1.5,0,ok", "run0,0,0,1.5,0,crashed").replace("run4,", "run4,");
-    let csv = csv.replace(",ok\nrun2", ",ok\nrun2").replacen("run2,0.4,0.8,2.54,-0.4,ok", "run2,0.4,0.8,,-0.4,ok", 1);
+    let csv = good_csv(5).replace("run0,0,0,1.5,0,ok", "run0,0,0,1.5,0,crashed");
+    let csv = csv.replacen("run2,0.4,0.8,2.54,-0.4,ok", "run2,0.4,0.8,,-0.4,ok", 1);
     match read(&csv, &spec(&["a", "b"], &["y"])) {
-        Err(SurrogateError::TooFewRows { usable: 3, failed: 2, .. }) => {}
+        Err(SurrogateError::TooFewRows {
+            usable: 3,
+            failed: 2,
+            ..
+        }) => {}
         other => panic!("{other:?}"),
     }
 }
@@ -111,8 +153,16 @@ fn nan_and_empty_inputs_name_row_and_column() {
     for bad in ["NaN", "", "inf"] {
         let csv = good_csv(6).replacen("run3,0.5,", &format!("run3,{bad},"), 1);
         match read(&csv, &spec(&["a", "b"], &["y"])) {
-            Err(SurrogateError::NonFiniteInput { row, id, column, value }) => {
-                assert_eq!((row, id.as_str(), column.as_str(), value.as_str()), (4, "run3", "a", bad));
+            Err(SurrogateError::NonFiniteInput {
+                row,
+                id,
+                column,
+                value,
+            }) => {
+                assert_eq!(
+                    (row, id.as_str(), column.as_str(), value.as_str()),
+                    (4, "run3", "a", bad)
+                );
             }
             other => panic!("{bad}: {other:?}"),
         }
@@ -122,18 +172,39 @@ fn nan_and_empty_inputs_name_row_and_column() {
 #[test]
 fn failed_runs_are_reported_and_excluded() {
     let mut csv = good_csv(8);
-    csv = csv.replace("run2,0.25,0.75,2.3125,-0.5,ok", "run2,0.25,0.75,2.3125,-0.5,timeout");
-    csv = csv.replace("run5,0.625,0.375,2.265625,0.25,ok", "run5,0.625,0.375,NaN,0.25,ok");
+    csv = csv.replace(
+        "run2,0.25,0.75,2.3125,-0.5,ok",
+        "run2,0.25,0.75,2.3125,-0.5,timeout",
+    );
+    csv = csv.replace(
+        "run5,0.625,0.375,2.265625,0.25,ok",
+        "run5,0.625,0.375,NaN,0.25,ok",
+    );
     csv = csv.replace("run6,0.75,0.25,2.3125,0.5,ok", "run6,garbage,0.25,,0.5,ok");
     let t = read(&csv, &spec(&["a", "b"], &["y", "z"])).unwrap();
     assert_eq!(t.n_used(), 5);
-    let failed: Vec<(&str, usize)> = t.failed_runs().iter().map(|f| (f.id.as_str(), f.row)).collect();
+    let failed: Vec<(&str, usize)> = t
+        .failed_runs()
+        .iter()
+        .map(|f| (f.id.as_str(), f.row))
+        .collect();
     assert_eq!(failed, vec![("run2", 3), ("run5", 6), ("run6", 7)]);
     assert!(t.failed_runs()[0].reason.contains("timeout"));
     assert!(t.failed_runs()[1].reason.contains("'y'"));
-    assert!(!t.ids().iter().any(|i| i == "run2" || i == "run5" || i == "run6"));
+    assert!(
+        !t.ids()
+            .iter()
+            .any(|i| i == "run2" || i == "run5" || i == "run6")
+    );
     // The fit report and the model file carry them too.
-    let (s, rep) = Surrogate::train(&t, &TrainOptions { n_starts: 10, ..Default::default() }).unwrap();
+    let (s, rep) = Surrogate::train(
+        &t,
+        &TrainOptions {
+            n_starts: 10,
+            ..Default::default()
+        },
+    )
+    .unwrap();
     assert_eq!(rep.failed_runs.len(), 3);
     assert_eq!(s.model_file().training.failed_runs.len(), 3);
     assert_eq!(s.n_train(), 5);
@@ -168,7 +239,10 @@ fn exact_duplicates_are_merged() {
     assert!((t.y_sd(0).unwrap()[k] - want).abs() < 1e-15);
     assert_eq!(t.source_rows()[k], vec![4, 6]);
     // Without an sd column the scatter alone is used, and non-merged points get sd 0.
-    let csv2: String = csv.lines().map(|l| l.rsplit_once(',').unwrap().0.to_string() + "\n").collect();
+    let csv2: String = csv
+        .lines()
+        .map(|l| l.rsplit_once(',').unwrap().0.to_string() + "\n")
+        .collect();
     let t2 = read(&csv2, &spec(&["a", "b"], &["y"])).unwrap();
     let sd2 = t2.y_sd(0).unwrap();
     assert_eq!(sd2[0], 0.0);
@@ -178,13 +252,28 @@ fn exact_duplicates_are_merged() {
 #[test]
 fn duplicate_ids_and_bad_sd_are_rejected() {
     let csv = good_csv(6).replace("run3,", "run1,");
-    assert!(matches!(read(&csv, &spec(&["a", "b"], &["y"])), Err(SurrogateError::DuplicateId { first: 2, second: 4, .. })));
+    assert!(matches!(
+        read(&csv, &spec(&["a", "b"], &["y"])),
+        Err(SurrogateError::DuplicateId {
+            first: 2,
+            second: 4,
+            ..
+        })
+    ));
     let mut csv = String::from("a,b,y,y_sd\n");
     for i in 0..6 {
-        csv += &format!("{},{},{},{}\n", i, (i * 5) % 6, i, if i == 2 { "-0.1" } else { "0.1" });
+        csv += &format!(
+            "{},{},{},{}\n",
+            i,
+            (i * 5) % 6,
+            i,
+            if i == 2 { "-0.1" } else { "0.1" }
+        );
     }
     match read(&csv, &spec(&["a", "b"], &["y"])) {
-        Err(SurrogateError::InvalidSd { row, column, .. }) => assert_eq!((row, column.as_str()), (3, "y_sd")),
+        Err(SurrogateError::InvalidSd { row, column, .. }) => {
+            assert_eq!((row, column.as_str()), (3, "y_sd"))
+        }
         other => panic!("{other:?}"),
     }
 }
@@ -193,22 +282,53 @@ fn duplicate_ids_and_bad_sd_are_rejected() {
 fn transform_domain_errors_name_row_and_column() {
     let t = read(&good_csv(8), &spec(&["a", "b"], &["y", "z"])).unwrap();
     // a = 0 in run0: log10(a + 0) impossible.
-    let opts = TrainOptions { input_transforms: vec![InputTransform::Log10 { offset: 0.0 }, InputTransform::Linear], n_starts: 10, ..Default::default() };
+    let opts = TrainOptions {
+        input_transforms: vec![
+            InputTransform::Log10 { offset: 0.0 },
+            InputTransform::Linear,
+        ],
+        n_starts: 10,
+        ..Default::default()
+    };
     match Surrogate::train(&t, &opts) {
         Err(e @ SurrogateError::NonPositiveUnderLog { .. }) => {
-            let SurrogateError::NonPositiveUnderLog { row, ref id, ref column, .. } = e else { unreachable!() };
+            let SurrogateError::NonPositiveUnderLog {
+                row,
+                ref id,
+                ref column,
+                ..
+            } = e
+            else {
+                unreachable!()
+            };
             assert_eq!((row, id.as_str(), column.as_str()), (1, "run0", "a"));
             assert!(e.to_string().contains("log10"));
         }
         other => panic!("{other:?}"),
     }
     // With an offset it works.
-    let opts = TrainOptions { input_transforms: vec![InputTransform::Log10 { offset: 0.1 }, InputTransform::Linear], n_starts: 10, ..Default::default() };
+    let opts = TrainOptions {
+        input_transforms: vec![
+            InputTransform::Log10 { offset: 0.1 },
+            InputTransform::Linear,
+        ],
+        n_starts: 10,
+        ..Default::default()
+    };
     assert!(Surrogate::train(&t, &opts).is_ok());
     // z = a − b has values ≤ 0: log impossible (first such row is run0 with z = 0).
-    let opts = TrainOptions { output_transforms: vec![OutputTransform::Identity, OutputTransform::Log], n_starts: 10, ..Default::default() };
+    let opts = TrainOptions {
+        output_transforms: vec![OutputTransform::Identity, OutputTransform::Log],
+        n_starts: 10,
+        ..Default::default()
+    };
     match Surrogate::train(&t, &opts) {
-        Err(SurrogateError::OutputOutOfDomain { row, column, requirement, .. }) => {
+        Err(SurrogateError::OutputOutOfDomain {
+            row,
+            column,
+            requirement,
+            ..
+        }) => {
             assert_eq!((row, column.as_str(), requirement), (1, "z", "y > 0"));
         }
         other => panic!("{other:?}"),
@@ -216,24 +336,53 @@ fn transform_domain_errors_name_row_and_column() {
     // y ≤ 1 under log(y − 1).
     let csv = good_csv(8).replace("run3,0.375,0.625,2.265625", "run3,0.375,0.625,0.9");
     let t = read(&csv, &spec(&["a", "b"], &["y"])).unwrap();
-    let opts = TrainOptions { output_transforms: vec![OutputTransform::LogMinusOne], n_starts: 10, ..Default::default() };
+    let opts = TrainOptions {
+        output_transforms: vec![OutputTransform::LogMinusOne],
+        n_starts: 10,
+        ..Default::default()
+    };
     match Surrogate::train(&t, &opts) {
-        Err(SurrogateError::OutputOutOfDomain { row, id, column, requirement, .. }) => {
-            assert_eq!((row, id.as_str(), column.as_str(), requirement), (4, "run3", "y", "y > 1"));
+        Err(SurrogateError::OutputOutOfDomain {
+            row,
+            id,
+            column,
+            requirement,
+            ..
+        }) => {
+            assert_eq!(
+                (row, id.as_str(), column.as_str(), requirement),
+                (4, "run3", "y", "y > 1")
+            );
         }
         other => panic!("{other:?}"),
     }
     // Wrong number of transforms.
-    let opts = TrainOptions { output_transforms: vec![OutputTransform::Log, OutputTransform::Log], ..Default::default() };
-    assert!(matches!(Surrogate::train(&t, &opts), Err(SurrogateError::InvalidOptions(_))));
+    let opts = TrainOptions {
+        output_transforms: vec![OutputTransform::Log, OutputTransform::Log],
+        ..Default::default()
+    };
+    assert!(matches!(
+        Surrogate::train(&t, &opts),
+        Err(SurrogateError::InvalidOptions(_))
+    ));
 }
 
 #[test]
 fn spec_errors() {
-    assert!(matches!(read(&good_csv(6), &spec(&[], &["y"])), Err(SurrogateError::InvalidSpec(_))));
-    assert!(matches!(read(&good_csv(6), &spec(&["a", "y"], &["y"])), Err(SurrogateError::DuplicateColumn { .. })));
-    assert!(matches!(read("a,a,y\n1,2,3\n", &spec(&["a"], &["y"])), Err(SurrogateError::DuplicateColumn { .. })));
-    let e = TrainingTable::from_csv_path("/nonexistent/runs.csv".as_ref(), &spec(&["a"], &["y"])).unwrap_err();
+    assert!(matches!(
+        read(&good_csv(6), &spec(&[], &["y"])),
+        Err(SurrogateError::InvalidSpec(_))
+    ));
+    assert!(matches!(
+        read(&good_csv(6), &spec(&["a", "y"], &["y"])),
+        Err(SurrogateError::DuplicateColumn { .. })
+    ));
+    assert!(matches!(
+        read("a,a,y\n1,2,3\n", &spec(&["a"], &["y"])),
+        Err(SurrogateError::DuplicateColumn { .. })
+    ));
+    let e = TrainingTable::from_csv_path("/nonexistent/runs.csv".as_ref(), &spec(&["a"], &["y"]))
+        .unwrap_err();
     assert!(matches!(e, SurrogateError::Io { .. }));
     assert!(e.to_string().contains("/nonexistent/runs.csv"));
 }

@@ -8,7 +8,11 @@ use surrogates::{OutputTransform, Prediction};
 fn lognormal_moments_match_monte_carlo() {
     let z = normals(400_000, 2024);
     for (m, v) in [(0.3f64, 0.04f64), (-1.0, 0.5), (2.0, 0.01)] {
-        for t in [OutputTransform::Log, OutputTransform::LogMinusOne, OutputTransform::Identity] {
+        for t in [
+            OutputTransform::Log,
+            OutputTransform::LogMinusOne,
+            OutputTransform::Identity,
+        ] {
             let samples: Vec<f64> = z.iter().map(|e| t.inverse(m + v.sqrt() * e)).collect();
             let n = samples.len() as f64;
             let mean = samples.iter().sum::<f64>() / n;
@@ -16,10 +20,16 @@ fn lognormal_moments_match_monte_carlo() {
             let (am, av) = t.moments(m, v);
             // Monte Carlo standard errors: sd/√n for the mean, ≈ sd²·√((κ−1)/n) for the variance.
             let se_m = (av / n).sqrt();
-            assert!((mean - am).abs() < 5.0 * se_m, "{t:?} m={m} v={v}: MC mean {mean} vs {am}");
+            assert!(
+                (mean - am).abs() < 5.0 * se_m,
+                "{t:?} m={m} v={v}: MC mean {mean} vs {am}"
+            );
             let kurt = samples.iter().map(|s| (s - mean).powi(4)).sum::<f64>() / n / (var * var);
             let se_v = var * ((kurt - 1.0) / n).sqrt();
-            assert!((var - av).abs() < 5.0 * se_v, "{t:?} m={m} v={v}: MC var {var} vs {av}");
+            assert!(
+                (var - av).abs() < 5.0 * se_v,
+                "{t:?} m={m} v={v}: MC var {var} vs {av}"
+            );
         }
     }
 }

@@ -40,7 +40,7 @@ pub enum PlotError {
 }
 
 /// Registers DejaVu Sans (regular and bold) as "sans-serif", once per process.
-pub(crate) fn ensure_fonts() -> Result<(), PlotError> {
+pub fn ensure_fonts() -> Result<(), PlotError> {
     static FONTS: OnceLock<Result<(), String>> = OnceLock::new();
     FONTS
         .get_or_init(|| {

@@ -2,10 +2,9 @@
 //!
 //! Header `x,y,z,vx,vy,vz,mass,density,pressure,internal_energy,smoothing_length,material`
 //! followed by the model fields; SI units; `material` is the material name. Numbers are written
-//! in Rust's shortest round-trip form, so the text identifies every bit of the state.
+//! in their shortest round-trip form, so the text identifies every bit of the state.
 
-use std::fmt::Write;
-
+use super::push_number;
 use crate::sph::particles::Particles;
 
 /// Fixed leading columns of a csv snapshot.
@@ -39,10 +38,7 @@ pub fn render(p: &Particles, material_names: &[&str]) -> String {
             .get(p.material[i] as usize)
             .copied()
             .unwrap_or("?");
-        // Writing into a String cannot fail.
-        let _ = write!(
-            s,
-            "{},{},{},{},{},{},{},{},{},{},{},{}",
+        for v in [
             x[0],
             x[1],
             x[2],
@@ -54,10 +50,14 @@ pub fn render(p: &Particles, material_names: &[&str]) -> String {
             p.pressure_pa[i],
             p.internal_energy_jkg[i],
             p.smoothing_length_m[i],
-            name
-        );
+        ] {
+            push_number(&mut s, v);
+            s.push(',');
+        }
+        s.push_str(name);
         for f in &p.model_fields {
-            let _ = write!(s, ",{}", f.values[i]);
+            s.push(',');
+            push_number(&mut s, f.values[i]);
         }
         s.push('\n');
     }

@@ -25,3 +25,32 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 pub fn material_names(materials: &[crate::sph::material_table::SphMaterial]) -> Vec<&str> {
     materials.iter().map(|m| m.name.as_str()).collect()
 }
+
+/// Appends `v` in the shortest text that parses back to the same bits: plain decimal for
+/// moderate magnitudes, scientific notation otherwise (Rust's `{}` would spell out 1e-300 with
+/// 300 zeros).
+pub fn push_number(s: &mut String, v: f64) {
+    use std::fmt::Write as _;
+    let a = v.abs();
+    // Writing into a String cannot fail.
+    let _ = if a == 0.0 || (1e-5..1e16).contains(&a) || !v.is_finite() {
+        write!(s, "{v}")
+    } else {
+        write!(s, "{v:e}")
+    };
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_round_trip_and_stay_short() {
+        for v in [0.0, -0.0, 1.0, 0.1, -2.5e-17, 1e-300, 6.02e23, 123456.789, f64::MIN_POSITIVE] {
+            let mut s = String::new();
+            push_number(&mut s, v);
+            assert!(s.len() <= 24, "{s}");
+            assert_eq!(s.parse::<f64>().unwrap().to_bits(), v.to_bits(), "{s}");
+        }
+    }
+}

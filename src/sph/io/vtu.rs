@@ -4,6 +4,7 @@
 
 use std::fmt::Write;
 
+use super::push_number;
 use crate::sph::particles::Particles;
 
 /// VTK cell type id of a vertex.
@@ -18,11 +19,13 @@ pub fn render(p: &Particles, time_s: f64) -> String {
         "<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" \
          header_type=\"UInt64\">\n<UnstructuredGrid>\n",
     );
-    let _ = writeln!(
+    let _ = write!(
         s,
         "<FieldData>\n<DataArray type=\"Float64\" Name=\"TimeValue\" NumberOfTuples=\"1\" \
-         format=\"ascii\">{time_s}</DataArray>\n</FieldData>"
+         format=\"ascii\">"
     );
+    push_number(&mut s, time_s);
+    s.push_str("</DataArray>\n</FieldData>\n");
     let _ = writeln!(s, "<Piece NumberOfPoints=\"{n}\" NumberOfCells=\"{n}\">");
     s.push_str("<Points>\n");
     vector(&mut s, "Points", &p.position_m);
@@ -63,8 +66,9 @@ fn scalar(s: &mut String, name: &str, values: &[f64]) {
         s,
         "<DataArray type=\"Float64\" Name=\"{name}\" format=\"ascii\">"
     );
-    for v in values {
-        let _ = write!(s, "{v} ");
+    for &v in values {
+        push_number(s, v);
+        s.push(' ');
     }
     s.push_str("\n</DataArray>\n");
 }
@@ -75,7 +79,10 @@ fn vector(s: &mut String, name: &str, values: &[[f64; 3]]) {
         "<DataArray type=\"Float64\" Name=\"{name}\" NumberOfComponents=\"3\" format=\"ascii\">"
     );
     for v in values {
-        let _ = write!(s, "{} {} {} ", v[0], v[1], v[2]);
+        for &c in v {
+            push_number(s, c);
+            s.push(' ');
+        }
     }
     s.push_str("\n</DataArray>\n");
 }

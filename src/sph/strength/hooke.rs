@@ -134,11 +134,9 @@ mod tests {
         let s = tensor::deviator(&[[1.0, 0.3, -0.2], [0.3, 2.0, 0.1], [-0.2, 0.1, -0.5]]);
         let ds = deviatoric_stress_rate(&s, &grad_v, 1.7);
         assert!(tensor::trace(&ds).abs() < 1e-13);
-        for a in 0..3 {
-            for b in 0..3 {
-                assert!((ds[a][b] - ds[b][a]).abs() < 1e-13);
-            }
-        }
+        let dst = tensor::transpose(&ds);
+        let pairs = ds.iter().flatten().zip(dst.iter().flatten());
+        assert!(pairs.into_iter().all(|(x, y)| (x - y).abs() < 1e-13));
         // Power of the deviator: S:ε̇/ρ by hand for a diagonal case.
         let sd = [[2.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]];
         let e = [[1.0, 5.0, 0.0], [5.0, 0.0, 0.0], [0.0, 0.0, 3.0]];

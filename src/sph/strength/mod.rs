@@ -321,4 +321,62 @@ mod tests {
                 .contains("yield_strength_pa")
         );
     }
+
+    /// Element test (validation.md §6): a homogeneous patch under a uniform strain rate
+    /// (shear plus uniaxial stretch) at fixed pressure, Hooke + Jaumann rate by explicit Euler
+    /// and a return after every step. √J2 ≤ Y after every step, and the stress path ends on
+    /// the surface to 1e-8.
+    #[test]
+    fn element_test_never_above_the_surface() {
+        let grad_v = [[2e-3, 1e-2, 0.0], [0.0, -1e-3, 0.0], [0.0, 3e-3, -1e-3]];
+        let (g, rho) = (1e8, 2000.0);
+        let models = [
+            (
+                StrengthModel::DruckerPrager(DruckerPrager {
+                    cohesion_pa: 100.0,
+                    friction: 0.55,
+                    yield_limit_pa: 1e9,
+                    yield_convention: YieldConvention::SqrtJ2,
+                }),
+                1e4,
+                1.0,
+            ),
+            (
+                StrengthModel::Collins(Collins {
+                    cohesion_intact_pa: 1e5,
+                    friction_intact: 1.5,
+                    yield_limit_pa: 1.5e9,
+                    cohesion_damaged_pa: 0.0,
+                    friction_damaged: 0.8,
+                    yield_convention: YieldConvention::SqrtJ2,
+                }),
+                1e6,
+                0.3,
+            ),
+            (
+                StrengthModel::VonMises(VonMises {
+                    yield_strength_pa: 2e6,
+                }),
+                0.0,
+                0.0,
+            ),
+        ];
+        for (model, p, d) in models {
+            let y = model.yield_strength_pa(p, d);
+            let conv = model.convention();
+            let mut s = tensor::ZERO;
+            let dt = 1e-3;
+            let mut work = 0.0;
+            for _ in 0..20_000 {
+                let rate = hooke::deviatoric_stress_rate(&s, &grad_v, g);
+                let trial = tensor::add(&s, &tensor::scale(&rate, dt));
+                let r = model.return_to_yield(&trial, p, d, g, rho);
+                assert!(conv.measure(&r.stress) <= y * (1.0 + 1e-12));
+                work += r.plastic_work_jkg;
+                s = r.stress;
+            }
+            assert!((conv.measure(&s) / y - 1.0).abs() < 1e-8, "{model:?}");
+            assert!(work > 0.0);
+        }
+    }
 }

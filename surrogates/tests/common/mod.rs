@@ -24,7 +24,9 @@ pub fn design(n: usize, d: usize, seed: u64) -> Vec<Vec<f64>> {
 }
 
 /// Table of one or more outputs computed by `fs` at the design points.
-pub fn table(x: &[Vec<f64>], outputs: &[&str], fs: &[&dyn Fn(&[f64]) -> f64]) -> TrainingTable {
+pub type Func<'a> = &'a dyn Fn(&[f64]) -> f64;
+
+pub fn table(x: &[Vec<f64>], outputs: &[&str], fs: &[Func<'_>]) -> TrainingTable {
     let d = x[0].len();
     let y: Vec<Vec<f64>> = x
         .iter()

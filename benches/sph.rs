@@ -1,0 +1,90 @@
+//! Hydro step throughput: particle-steps per second of one predictor–corrector step (neighbour
+//! search + EOS + pair loop) on a 3D lattice of ideal gas under uniform compression (so the
+//! artificial viscosity is active), ~60 neighbours, for N ≈ 1e4 and 1e5 on 1 and 2 threads.
+//!
+//! `cargo bench --bench sph` (add `-- --quick` for a fast look). Criterion reports the
+//! throughput as elements/s = particle-steps/s. Set `SPH_BENCH_1E6=1` to include N = 1e6.
+
+use std::hint::black_box;
+
+use criterion::{BenchmarkId, Criterion, Throughput};
+use ejecta::sph::derivatives::{DensityMode, RhsConfig};
+use ejecta::sph::eos::{Eos, IdealGas};
+use ejecta::sph::integrator::{SolverConfig, TimeStepConfig, h_factor_for_neighbours};
+use ejecta::sph::interactions::ViscosityParams;
+use ejecta::sph::kernel::{Kernel, KernelKind};
+use ejecta::sph::material_table::SphMaterial;
+use ejecta::sph::particles::Particles;
+use ejecta::sph::integrator::Simulation;
+
+fn lattice(side: usize) -> Simulation {
+    let dx = 1.0 / side as f64;
+    let eta = h_factor_for_neighbours(60.0, 3);
+    let mut p = Particles::default();
+    for k in 0..side {
+        for j in 0..side {
+            for i in 0..side {
+                let x = [(i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx, (k as f64 + 0.5) * dx];
+                let v = [-(x[0] - 0.5), -(x[1] - 0.5), -(x[2] - 0.5)];
+                p.push(x, v, dx.powi(3), 1.0, 1.0, eta * dx, 0);
+            }
+        }
+    }
+    let config = SolverConfig {
+        rhs: RhsConfig {
+            kernel: Kernel::new(KernelKind::CubicSpline, 3),
+            density_mode: DensityMode::Continuity,
+            max_neighbours: 512,
+        },
+        time_step: TimeStepConfig::default(),
+        h_factor: eta,
+        h_min_m: 0.1 * eta * dx,
+        h_max_m: 10.0 * eta * dx,
+    };
+    let materials = vec![SphMaterial {
+        name: "gas".into(),
+        eos: Eos::IdealGas(IdealGas { gamma: 5.0 / 3.0 }),
+        viscosity: ViscosityParams::default(),
+    }];
+    Simulation::new(p, materials, config).expect("lattice is valid")
+}
+
+fn bench(c: &mut Criterion) {
+    let mut sides = vec![22usize, 46];
+    if std::env::var_os("SPH_BENCH_1E6").is_some() {
+        sides.push(100);
+    }
+    let mut group = c.benchmark_group("hydro_step");
+    group.sample_size(10);
+    for side in sides {
+        let n = side * side * side;
+        let sim = lattice(side);
+        let pairs = sim.derivatives().pair_count as f64 / n as f64;
+        eprintln!("N = {n}: {pairs:.1} neighbours per particle");
+        group.throughput(Throughput::Elements(n as u64));
+        for threads in [1usize, 2] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("thread pool");
+            group.bench_with_input(
+                BenchmarkId::new(format!("{threads}-thread"), n),
+                &sim,
+                |b, sim| {
+                    b.iter_batched_ref(
+                        || sim.clone(),
+                        |s| pool.install(|| black_box(s.advance(f64::INFINITY).map(|l| l.dt_s))),
+                        criterion::BatchSize::LargeInput,
+                    )
+                },
+            );
+        }
+    }
+    group.finish();
+}
+
+fn main() {
+    let mut c = Criterion::default().configure_from_args();
+    bench(&mut c);
+    c.final_summary();
+}

@@ -1,0 +1,385 @@
+//! Target builder: a rubble-pile ellipsoid of porous matrix with embedded boulders
+//! (physics.md §9; Raducan et al. 2024). The output is plain arrays (positions, masses,
+//! material index, boulder id) from which the SPH layer makes particles; the shape, the
+//! porosities, the SFD and the fraction come from the caller (defaults for Dimorphos with
+//! their sources: `data/dimorphos.toml`). Relaxation under self-gravity is not done here.
+//!
+//! Every particle stands for one lattice cell of volume s³ and has mass ρ s³ with its material's
+//! density, ρ = ρ_g (1 − φ_m) for matrix and ρ_g (1 − φ_b) for boulders, so the built target's
+//! mass and bulk density are exact sums over its particles. For comparison the analytic
+//! ρ_B = ρ_g[(1 − φ_b) f_b + (1 − φ_m)(1 − f_b)] at the requested f_b and the analytic ellipsoid
+//! volume are reported too.
+
+pub mod boulders;
+pub mod ellipsoid;
+
+use std::path::Path;
+
+use boulders::{Boulder, BoulderSfd, pack};
+use ellipsoid::{Ellipsoid, Lattice};
+
+/// Material index of matrix particles.
+pub const MATRIX: u8 = 0;
+/// Material index of boulder particles.
+pub const BOULDER: u8 = 1;
+
+/// Errors of the target builder; each names the offending key and value.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TargetError {
+    /// A parameter is out of range or not finite.
+    #[error("target parameter `{key}` = {value} is invalid: {requirement}")]
+    Invalid {
+        /// Key as written in the TOML.
+        key: &'static str,
+        /// Offending value.
+        value: f64,
+        /// What it must satisfy.
+        requirement: &'static str,
+    },
+    /// The smallest boulder is not resolved by the lattice.
+    #[error(
+        "boulders of D_min = {d_min_m} m span only {spacings:.2} particle spacings \
+         (s = {spacing_m:.3} m); at least {required} are required: raise particle_count or d_min_m"
+    )]
+    Unresolved {
+        /// D_min (m).
+        d_min_m: f64,
+        /// Lattice spacing (m).
+        spacing_m: f64,
+        /// D_min / s.
+        spacings: f64,
+        /// Required minimum of D_min / s.
+        required: f64,
+    },
+    /// Random sequential addition jammed before reaching the fraction.
+    #[error(
+        "boulder volume fraction {requested} cannot be reached: packing jammed at {achieved:.4} \
+         ({attempts} attempts per boulder); random sequential addition jams near 0.38 for \
+         narrow size distributions, so widen the SFD or lower the fraction"
+    )]
+    FractionUnreachable {
+        /// Requested fraction.
+        requested: f64,
+        /// Fraction reached.
+        achieved: f64,
+        /// Attempts per boulder.
+        attempts: usize,
+    },
+    /// The spec file cannot be read or parsed.
+    #[error("target spec {path}: {message}")]
+    Spec {
+        /// The file.
+        path: String,
+        /// What went wrong.
+        message: String,
+    },
+}
+
+/// Everything that defines a built target.
+#[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct TargetSpec {
+    /// Semi-axes of the ellipsoid (m).
+    pub semi_axes_m: [f64; 3],
+    /// Requested number of particles (the lattice holds about this many).
+    pub particle_count: usize,
+    /// Grain density ρ_g (kg/m³).
+    pub grain_density_kgm3: f64,
+    /// Matrix porosity φ_m in [0, 1).
+    pub matrix_porosity: f64,
+    /// Boulder (micro)porosity φ_b in [0, 1).
+    pub boulder_porosity: f64,
+    /// Requested boulder volume fraction f_b in [0, 0.5].
+    pub boulder_volume_fraction: f64,
+    /// Boulder size-frequency distribution.
+    pub sfd: BoulderSfd,
+    /// Seed of every random choice of the builder.
+    pub seed: u64,
+    /// Random positions tried per boulder before it is dropped.
+    pub max_attempts_per_boulder: usize,
+    /// Least D_min / s (physics.md §9: ~3 spacings to resolve a boulder).
+    pub min_boulder_spacings: f64,
+}
+
+/// File layout of `data/dimorphos.toml`: the spec under `[target]`.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SpecFile {
+    target: TargetSpec,
+}
+
+impl TargetSpec {
+    /// Reads the `[target]` table of a TOML file such as `data/dimorphos.toml`.
+    pub fn load(path: &Path) -> Result<TargetSpec, TargetError> {
+        let err = |message: String| TargetError::Spec {
+            path: path.display().to_string(),
+            message,
+        };
+        let text = std::fs::read_to_string(path).map_err(|e| err(e.to_string()))?;
+        let file: SpecFile = toml::from_str(&text).map_err(|e| err(e.to_string()))?;
+        file.target.validate()?;
+        Ok(file.target)
+    }
+
+    /// Checks every parameter (the SFD included).
+    pub fn validate(&self) -> Result<(), TargetError> {
+        Ellipsoid {
+            semi_axes_m: self.semi_axes_m,
+        }
+        .validate()?;
+        let checks = [
+            (
+                "grain_density_kgm3",
+                self.grain_density_kgm3,
+                self.grain_density_kgm3 > 0.0,
+                "must be > 0",
+            ),
+            (
+                "matrix_porosity",
+                self.matrix_porosity,
+                (0.0..1.0).contains(&self.matrix_porosity),
+                "must be in [0, 1)",
+            ),
+            (
+                "boulder_porosity",
+                self.boulder_porosity,
+                (0.0..1.0).contains(&self.boulder_porosity),
+                "must be in [0, 1)",
+            ),
+            (
+                "boulder_volume_fraction",
+                self.boulder_volume_fraction,
+                (0.0..=0.5).contains(&self.boulder_volume_fraction),
+                "must be in [0, 0.5]",
+            ),
+            (
+                "min_boulder_spacings",
+                self.min_boulder_spacings,
+                self.min_boulder_spacings > 0.0,
+                "must be > 0",
+            ),
+        ];
+        for (key, value, ok, requirement) in checks {
+            if !(value.is_finite() && ok) {
+                return Err(TargetError::Invalid {
+                    key,
+                    value,
+                    requirement,
+                });
+            }
+        }
+        self.sfd.validate()
+    }
+
+    /// Analytic bulk density ρ_B = ρ_g[(1 − φ_b) f + (1 − φ_m)(1 − f)] (kg/m³) at fraction f.
+    pub fn analytic_bulk_density_kgm3(&self, f: f64) -> f64 {
+        self.grain_density_kgm3
+            * ((1.0 - self.boulder_porosity) * f + (1.0 - self.matrix_porosity) * (1.0 - f))
+    }
+}
+
+/// A built target: per-particle arrays plus its exact budgets.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Target {
+    /// Particle positions (m), centred on the ellipsoid's centre.
+    pub positions_m: Vec<[f64; 3]>,
+    /// Particle masses (kg).
+    pub masses_kg: Vec<f64>,
+    /// Material index per particle: [`MATRIX`] or [`BOULDER`].
+    pub material: Vec<u8>,
+    /// Boulder id per particle (index into `boulders`), `None` for matrix.
+    pub boulder_id: Vec<Option<u32>>,
+    /// The placed boulders.
+    pub boulders: Vec<Boulder>,
+    /// Boulders drawn but dropped for lack of room.
+    pub dropped_boulders: usize,
+    /// Lattice spacing s (m).
+    pub spacing_m: f64,
+    /// Density of each material (kg/m³), indexed by material index.
+    pub material_density_kgm3: [f64; 2],
+    /// Discrete volume N s³ (m³).
+    pub volume_m3: f64,
+    /// Analytic ellipsoid volume 4πabc/3 (m³).
+    pub analytic_volume_m3: f64,
+    /// Achieved boulder volume fraction (boulder particles / all particles).
+    pub boulder_volume_fraction: f64,
+    /// Exact mass: the sum of the particle masses (kg).
+    pub mass_kg: f64,
+    /// Exact bulk density: mass / discrete volume (kg/m³).
+    pub bulk_density_kgm3: f64,
+    /// Analytic ρ_B at the requested fraction (kg/m³).
+    pub analytic_bulk_density_kgm3: f64,
+    /// Analytic mass ρ_B V at the requested fraction and the analytic volume (kg).
+    pub analytic_mass_kg: f64,
+}
+
+/// Builds the target described by `spec`.
+pub fn build(spec: &TargetSpec) -> Result<Target, TargetError> {
+    spec.validate()?;
+    let e = Ellipsoid {
+        semi_axes_m: spec.semi_axes_m,
+    };
+    let lattice = Lattice::fill(&e, spec.particle_count)?;
+    let s = lattice.spacing_m;
+    if spec.boulder_volume_fraction > 0.0 && spec.sfd.d_min_m < spec.min_boulder_spacings * s {
+        return Err(TargetError::Unresolved {
+            d_min_m: spec.sfd.d_min_m,
+            spacing_m: s,
+            spacings: spec.sfd.d_min_m / s,
+            required: spec.min_boulder_spacings,
+        });
+    }
+    let packing = pack(
+        &e,
+        &lattice,
+        &spec.sfd,
+        spec.boulder_volume_fraction,
+        spec.seed,
+        spec.max_attempts_per_boulder,
+    )?;
+    let rho = [
+        spec.grain_density_kgm3 * (1.0 - spec.matrix_porosity),
+        spec.grain_density_kgm3 * (1.0 - spec.boulder_porosity),
+    ];
+    let cell = s.powi(3);
+    let material: Vec<u8> = packing
+        .owner
+        .iter()
+        .map(|o| if o.is_some() { BOULDER } else { MATRIX })
+        .collect();
+    let masses_kg: Vec<f64> = material.iter().map(|&m| rho[m as usize] * cell).collect();
+    let mass_kg: f64 = masses_kg.iter().sum();
+    let volume_m3 = lattice.len() as f64 * cell;
+    let analytic_rho = spec.analytic_bulk_density_kgm3(spec.boulder_volume_fraction);
+    Ok(Target {
+        material,
+        masses_kg,
+        boulder_id: packing.owner,
+        boulders: packing.boulders,
+        dropped_boulders: packing.dropped,
+        spacing_m: s,
+        material_density_kgm3: rho,
+        volume_m3,
+        analytic_volume_m3: e.volume_m3(),
+        boulder_volume_fraction: packing.volume_fraction,
+        mass_kg,
+        bulk_density_kgm3: mass_kg / volume_m3,
+        analytic_bulk_density_kgm3: analytic_rho,
+        analytic_mass_kg: analytic_rho * e.volume_m3(),
+        positions_m: lattice.positions_m,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 60 × 56 × 40 m ellipsoid at s ≈ 0.6 m with boulders of 2.5–8 m (q = 2.5).
+    fn small(fraction: f64, seed: u64) -> TargetSpec {
+        TargetSpec {
+            semi_axes_m: [30.0, 28.0, 20.0],
+            particle_count: 320_000,
+            grain_density_kgm3: 3200.0,
+            matrix_porosity: 0.45,
+            boulder_porosity: 0.10,
+            boulder_volume_fraction: fraction,
+            sfd: BoulderSfd {
+                cumulative_exponent: 2.5,
+                d_min_m: 2.5,
+                d_max_m: 8.0,
+            },
+            seed,
+            max_attempts_per_boulder: 2000,
+            min_boulder_spacings: 3.0,
+        }
+    }
+
+    #[test]
+    fn fractions_are_reached_without_overlap() {
+        for f in [0.0, 0.2, 0.4] {
+            let t = build(&small(f, 7)).unwrap();
+            assert!(
+                (t.boulder_volume_fraction - f).abs() < 1e-3,
+                "requested {f}, achieved {}",
+                t.boulder_volume_fraction
+            );
+            let b = &t.boulders;
+            for i in 0..b.len() {
+                for j in 0..i {
+                    let d2 = (0..3)
+                        .map(|k| (b[i].centre_m[k] - b[j].centre_m[k]).powi(2))
+                        .sum::<f64>();
+                    let min = 0.5 * (b[i].diameter_m + b[j].diameter_m);
+                    assert!(d2 >= min * min, "boulders {i} and {j} overlap");
+                }
+                assert!((2.5..=8.0).contains(&b[i].diameter_m));
+            }
+            // Particles inside a boulder carry its id and the boulder material.
+            for (p, id) in t.boulder_id.iter().enumerate() {
+                assert_eq!(t.material[p] == BOULDER, id.is_some());
+                if let Some(id) = id {
+                    let bo = b[*id as usize];
+                    let r2 = (0..3)
+                        .map(|k| (t.positions_m[p][k] - bo.centre_m[k]).powi(2))
+                        .sum::<f64>();
+                    assert!(r2 <= 0.25 * bo.diameter_m.powi(2) + 1e-9);
+                }
+            }
+            // Mass is the exact sum; ρ_B from the formula at the achieved fraction equals it.
+            let spec = small(f, 7);
+            let rho = spec.analytic_bulk_density_kgm3(t.boulder_volume_fraction);
+            assert!((t.bulk_density_kgm3 - rho).abs() < 1e-9 * rho);
+            assert!((t.mass_kg - t.masses_kg.iter().sum::<f64>()).abs() == 0.0);
+            let rel_v = (t.volume_m3 - t.analytic_volume_m3).abs() / t.analytic_volume_m3;
+            assert!(rel_v < 5e-3, "volume off by {rel_v}");
+            let rel_m = (t.mass_kg - t.analytic_mass_kg).abs() / t.analytic_mass_kg;
+            assert!(rel_m < 1e-2, "mass off by {rel_m}");
+        }
+    }
+
+    #[test]
+    fn same_seed_same_target_other_seed_other_target() {
+        let a = build(&small(0.2, 1)).unwrap();
+        let b = build(&small(0.2, 1)).unwrap();
+        assert_eq!(a, b);
+        let c = build(&small(0.2, 2)).unwrap();
+        assert_ne!(a.boulders, c.boulders);
+    }
+
+    #[test]
+    fn unresolved_boulders_and_bad_values_are_errors() {
+        let mut s = small(0.2, 1);
+        s.particle_count = 20_000;
+        assert!(matches!(build(&s), Err(TargetError::Unresolved { .. })));
+        // Boulder-free targets do not need resolved boulders.
+        s.boulder_volume_fraction = 0.0;
+        assert!(build(&s).is_ok());
+        s.matrix_porosity = 1.0;
+        assert!(matches!(
+            build(&s),
+            Err(TargetError::Invalid {
+                key: "matrix_porosity",
+                ..
+            })
+        ));
+        // A monodisperse SFD of big boulders jams before 50 %.
+        let mut s = small(0.5, 1);
+        s.sfd.d_min_m = 7.9;
+        s.max_attempts_per_boulder = 200;
+        assert!(matches!(
+            build(&s),
+            Err(TargetError::FractionUnreachable { .. })
+        ));
+    }
+
+    #[test]
+    fn dimorphos_defaults_load_and_build() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/dimorphos.toml");
+        let mut spec = TargetSpec::load(&path).unwrap();
+        spec.particle_count = 50_000;
+        spec.boulder_volume_fraction = 0.0;
+        let t = build(&spec).unwrap();
+        assert!((t.analytic_volume_m3 - 1.8706e6).abs() < 1e2);
+        assert!((t.volume_m3 / t.analytic_volume_m3 - 1.0).abs() < 5e-3);
+    }
+}
