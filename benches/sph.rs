@@ -14,6 +14,7 @@ use ejecta::sph::integrator::{SolverConfig, TimeStepConfig, h_factor_for_neighbo
 use ejecta::sph::interactions::ViscosityParams;
 use ejecta::sph::kernel::{Kernel, KernelKind};
 use ejecta::sph::material_table::SphMaterial;
+use ejecta::sph::neighbours::find_neighbours;
 use ejecta::sph::particles::Particles;
 use ejecta::sph::integrator::Simulation;
 
@@ -83,8 +84,34 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
+/// The neighbour search alone (the part of the step that is not pair physics).
+fn bench_neighbours(c: &mut Criterion) {
+    let mut group = c.benchmark_group("neighbour_search");
+    group.sample_size(10);
+    let sim = lattice(46);
+    let p = &sim.particles;
+    let n = p.len();
+    group.throughput(Throughput::Elements(n as u64));
+    for threads in [1usize, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("thread pool");
+        group.bench_function(BenchmarkId::new(format!("{threads}-thread"), n), |b| {
+            b.iter(|| {
+                pool.install(|| {
+                    black_box(find_neighbours(&p.position_m, &p.smoothing_length_m, 3, 512))
+                        .map(|l| l.total())
+                })
+            })
+        });
+    }
+    group.finish();
+}
+
 fn main() {
     let mut c = Criterion::default().configure_from_args();
     bench(&mut c);
+    bench_neighbours(&mut c);
     c.final_summary();
 }

@@ -4,6 +4,7 @@
 //! This crate holds the SPH solver and the command-line glue; the generic Gaussian-process
 //! and MCMC layers live in the `surrogates` and `inference` crates.
 
+pub mod campaign;
 pub mod cli;
 pub mod diagnostics;
 pub mod invert;

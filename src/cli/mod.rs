@@ -1,6 +1,7 @@
 //! The command line: one module per subcommand; this file only parses and dispatches.
 
 pub mod analyze;
+pub mod campaign;
 pub mod invert;
 pub mod plot;
 pub mod predict;
@@ -35,6 +36,8 @@ pub enum Command {
     Plot(plot::PlotArgs),
     /// Impact diagnostics (β, ejected mass, cone angle, shape) of one particle snapshot.
     Analyze(analyze::AnalyzeArgs),
+    /// Plan, run (locally or on SLURM, resumable) and collect campaigns of SPH runs.
+    Campaign(campaign::CampaignArgs),
 }
 
 /// Runs the command line and maps errors to a message on stderr and exit status 1.
@@ -47,6 +50,7 @@ pub fn main() -> ExitCode {
         Command::Invert(a) => invert::run(a),
         Command::Plot(a) => plot::run(a),
         Command::Analyze(a) => analyze::run(a),
+        Command::Campaign(a) => campaign::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

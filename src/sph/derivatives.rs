@@ -120,11 +120,27 @@ pub fn evaluate(
         None
     };
 
-    let p_over_rho2: Vec<f64> = pressure
-        .iter()
-        .zip(&density)
-        .map(|(p, r)| p / (r * r))
+    // Everything the pair loop reads about a neighbour, packed per particle: one or two cache
+    // lines per neighbour instead of a miss in each of ten arrays.
+    let packed: Vec<Packed> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let visc = &materials[state.material[i] as usize].viscosity;
+            Packed {
+                x: x[i],
+                v: v[i],
+                h: h[i],
+                m: m[i],
+                rho: density[i],
+                c: sound[i],
+                p_over_rho2: pressure[i] / (density[i] * density[i]),
+                alpha: visc.alpha,
+                beta: visc.beta,
+                balsara: balsara.as_ref().map_or(1.0, |f| f[i]),
+            }
+        })
         .collect();
+    drop(balsara);
 
     let mut acceleration = vec![[0.0; 3]; n];
     let mut density_rate = vec![0.0; n];
@@ -140,47 +156,43 @@ pub fn evaluate(
         .into_par_iter()
         .enumerate()
         .for_each(|(i, (acc, drho, du, mmax))| {
-            let mi_mat = &materials[state.material[i] as usize].viscosity;
+            let pi_ = &packed[i];
             let mut a = [0.0f64; 3];
             let mut d = 0.0f64;
             let mut e = 0.0f64;
             let mut worst = 0.0f64;
             for &j in nl.of(i) {
-                let j = j as usize;
-                let xij = sub(x[i], x[j]);
-                let vij = sub(v[i], v[j]);
+                let pj = &packed[j as usize];
+                let xij = sub(pi_.x, pj.x);
+                let vij = sub(pi_.v, pj.v);
                 let r2 = dot(xij, xij);
                 let r = r2.sqrt();
-                let h_bar = 0.5 * (h[i] + h[j]);
+                let h_bar = 0.5 * (pi_.h + pj.h);
                 let gw = kernel_gradient(k.dw_dr(r, h_bar), xij, r);
                 let vx = dot(vij, xij);
                 let mu_ij = mu(h_bar, vx, r2);
                 let pi_ij = if mu_ij < 0.0 {
-                    let mj_mat = &materials[state.material[j] as usize].viscosity;
-                    let alpha = 0.5 * (mi_mat.alpha + mj_mat.alpha);
-                    let beta = 0.5 * (mi_mat.beta + mj_mat.beta);
-                    let c_bar = 0.5 * (sound[i] + sound[j]);
-                    let rho_bar = 0.5 * (density[i] + density[j]);
-                    let mut pi = viscosity_pi(alpha, beta, c_bar, rho_bar, mu_ij);
-                    if let Some(f) = &balsara {
-                        pi *= 0.5 * (f[i] + f[j]);
-                    }
-                    pi
+                    let alpha = 0.5 * (pi_.alpha + pj.alpha);
+                    let beta = 0.5 * (pi_.beta + pj.beta);
+                    let c_bar = 0.5 * (pi_.c + pj.c);
+                    let rho_bar = 0.5 * (pi_.rho + pj.rho);
+                    viscosity_pi(alpha, beta, c_bar, rho_bar, mu_ij)
+                        * (0.5 * (pi_.balsara + pj.balsara))
                 } else {
                     0.0
                 };
                 worst = worst.max(-mu_ij);
-                let f = momentum(m[j], p_over_rho2[i] + p_over_rho2[j], pi_ij, gw);
+                let f = momentum(pj.m, pi_.p_over_rho2 + pj.p_over_rho2, pi_ij, gw);
                 a[0] += f[0];
                 a[1] += f[1];
                 a[2] += f[2];
-                e += energy(m[j], p_over_rho2[i], pi_ij, vij, gw);
+                e += energy(pj.m, pi_.p_over_rho2, pi_ij, vij, gw);
                 if continuity_on {
-                    d += continuity(m[j], density[j], vij, gw);
+                    d += continuity(pj.m, pj.rho, vij, gw);
                 }
             }
             *acc = a;
-            *drho = density[i] * d;
+            *drho = pi_.rho * d;
             *du = e;
             *mmax = worst;
         });
@@ -195,6 +207,21 @@ pub fn evaluate(
         sound_speed_ms: sound,
         pair_count: nl.total(),
     })
+}
+
+/// Per-particle inputs of the pair loop, packed for locality.
+struct Packed {
+    x: [f64; 3],
+    v: [f64; 3],
+    h: f64,
+    m: f64,
+    rho: f64,
+    c: f64,
+    p_over_rho2: f64,
+    alpha: f64,
+    beta: f64,
+    /// Balsara factor (1 when the switch is off).
+    balsara: f64,
 }
 
 /// Balsara factor per particle from SPH estimates of ∇·v and ∇×v (1 for materials without

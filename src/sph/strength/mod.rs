@@ -379,4 +379,70 @@ mod tests {
             assert!(work > 0.0);
         }
     }
+
+    /// Cost of the per-particle solid-physics work (not a check): Hooke + Jaumann rate, the
+    /// Collins return, the principal-axis decomposition (fracture, artificial stress) and a
+    /// compacting P-α update, in ns per particle.
+    #[test]
+    #[ignore = "timing, not a check"]
+    fn time_solid_work_per_particle() {
+        use crate::sph::eos::Tillotson;
+        use crate::sph::porosity::{CrushCurve, PAlpha};
+        use std::hint::black_box;
+        use std::time::Instant;
+        let n = 200_000;
+        let grads: Vec<Tensor3> = (0..n)
+            .map(|k| {
+                let t = k as f64 * 1e-3;
+                [
+                    [t.sin(), 0.1, t.cos()],
+                    [0.2, -t.sin(), 0.0],
+                    [0.3, 0.1, 0.5],
+                ]
+            })
+            .collect();
+        let model = StrengthModel::Collins(Collins {
+            cohesion_intact_pa: 1e5,
+            friction_intact: 1.5,
+            yield_limit_pa: 1.5e9,
+            cohesion_damaged_pa: 0.0,
+            friction_damaged: 0.8,
+            yield_convention: YieldConvention::SqrtJ2,
+        });
+        let s0 = [[1e5, 2e4, 0.0], [2e4, -5e4, 1e4], [0.0, 1e4, -5e4]];
+        let t = Instant::now();
+        let mut acc = 0.0;
+        for g in &grads {
+            let rate = hooke::deviatoric_stress_rate(&s0, g, 22.7e9);
+            let trial = tensor::add(&s0, &tensor::scale(&rate, 1e-6));
+            acc += model
+                .return_to_yield(&trial, 1e6, 0.5, 22.7e9, 2700.0)
+                .factor;
+        }
+        let stress_ns = t.elapsed().as_secs_f64() * 1e9 / n as f64;
+        let t = Instant::now();
+        for g in &grads {
+            acc += tensor::principal(&hooke::strain_rate(g)).0[0];
+        }
+        let eig_ns = t.elapsed().as_secs_f64() * 1e9 / n as f64;
+        let pa = PAlpha {
+            alpha0: 1.25,
+            elastic_limit_pa: 200e6,
+            full_compaction_pa: 2e9,
+            crush_curve: CrushCurve::Quadratic,
+            porous_sound_speed_ms: 1500.0,
+        };
+        let eos = Tillotson::basalt();
+        let t = Instant::now();
+        for k in 0..n {
+            let rho = 2200.0 + 300.0 * (k as f64 / n as f64);
+            acc += pa.update(1.25, rho, 1e3, &eos).alpha;
+        }
+        let palpha_ns = t.elapsed().as_secs_f64() * 1e9 / n as f64;
+        black_box(acc);
+        eprintln!(
+            "per particle: stress rate + return {stress_ns:.0} ns, principal axes {eig_ns:.0} ns, \
+             compacting P-α update {palpha_ns:.0} ns"
+        );
+    }
 }

@@ -1,0 +1,315 @@
+//! Running a campaign's runs locally, resumable after a `kill -9` at any moment.
+//!
+//! The state of a run is read from its folder, never from a central file:
+//! * **finished**: `summary.toml` holds a run report. The solver writes it atomically and last,
+//!   so its presence means the run completed; a finished run is never rerun.
+//! * **failed**: `status.toml` says `status = "failed"` with the error; not retried unless asked.
+//! * **interrupted**: `checkpoints/` holds files; the run resumes from the newest valid one
+//!   (the solver repeats the uninterrupted run bit for bit).
+//! * **pending**: anything else; the run starts from t = 0 (overwriting partial outputs).
+
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::mpsc;
+use std::time::Duration;
+
+use serde::{Deserialize, Serialize};
+
+use super::plan::CampaignDir;
+use super::{CampaignError, keypath, run_dir, run_id, write_atomic};
+use crate::sph::run::{RunOptions, run};
+
+/// The run summary the solver writes last.
+pub const SUMMARY_FILE: &str = "summary.toml";
+/// The status file of a failed run.
+pub const STATUS_FILE: &str = "status.toml";
+
+/// Where a run stands.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum RunState {
+    /// `summary.toml` is present and holds a run report.
+    Finished,
+    /// The run failed with this error.
+    Failed(String),
+    /// The run was stopped after writing checkpoints.
+    Interrupted,
+    /// Not started, or stopped before its first checkpoint.
+    Pending,
+}
+
+impl RunState {
+    /// `ok`, `failed` or `pending` (interrupted runs are pending), as in the training table.
+    pub fn status(&self) -> &'static str {
+        match self {
+            RunState::Finished => "ok",
+            RunState::Failed(_) => "failed",
+            RunState::Interrupted | RunState::Pending => "pending",
+        }
+    }
+}
+
+/// `status.toml`.
+#[derive(Serialize, Deserialize)]
+struct StatusFile {
+    status: String,
+    error: String,
+    written_utc: String,
+}
+
+/// Reads a run's summary as a TOML table, if it is there and holds a run report.
+pub fn read_summary(dir: &Path) -> Option<toml::Table> {
+    let text = std::fs::read_to_string(dir.join(SUMMARY_FILE)).ok()?;
+    let table: toml::Table = toml::from_str(&text).ok()?;
+    keypath::get(&table, "run.steps").ok()?;
+    Some(table)
+}
+
+/// The state of the run in folder `dir`.
+pub fn run_state(dir: &Path) -> RunState {
+    if read_summary(dir).is_some() {
+        return RunState::Finished;
+    }
+    let failed = std::fs::read_to_string(dir.join(STATUS_FILE))
+        .ok()
+        .and_then(|t| toml::from_str::<StatusFile>(&t).ok())
+        .filter(|s| s.status == "failed");
+    if let Some(s) = failed {
+        return RunState::Failed(s.error);
+    }
+    let has_checkpoints = std::fs::read_dir(dir.join("checkpoints"))
+        .map(|mut d| d.next().is_some())
+        .unwrap_or(false);
+    if has_checkpoints {
+        RunState::Interrupted
+    } else {
+        RunState::Pending
+    }
+}
+
+/// What [`run_one`] did.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Outcome {
+    /// The run had finished before; nothing was done.
+    AlreadyFinished,
+    /// The run had failed before and retrying was not asked for; nothing was done.
+    AlreadyFailed(String),
+    /// The run ran (or resumed) to its end.
+    Finished {
+        /// Wall-clock time of this invocation, s.
+        wall_time_s: f64,
+        /// Whether it resumed from a checkpoint.
+        resumed: bool,
+    },
+    /// The run failed now; the error is recorded in its `status.toml`.
+    Failed(String),
+}
+
+fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
+    p.downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| p.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown panic".into())
+}
+
+/// Runs (or resumes) run `index` of a planned campaign with `threads` worker threads, unless
+/// it has finished, or has failed and `retry_failed` is false. A failure of the run itself is
+/// recorded in `status.toml` and returned as [`Outcome::Failed`]; an `Err` means the campaign
+/// folder itself is unusable.
+pub fn run_one(
+    cd: &CampaignDir,
+    index: usize,
+    threads: usize,
+    retry_failed: bool,
+) -> Result<Outcome, CampaignError> {
+    cd.run(index)?;
+    let dir = run_dir(&cd.dir, index);
+    let state = run_state(&dir);
+    match &state {
+        RunState::Finished => return Ok(Outcome::AlreadyFinished),
+        RunState::Failed(e) if !retry_failed => return Ok(Outcome::AlreadyFailed(e.clone())),
+        RunState::Failed(_) => {
+            let status = dir.join(STATUS_FILE);
+            std::fs::remove_file(&status).map_err(|e| CampaignError::Write {
+                path: status.clone(),
+                message: e.to_string(),
+            })?;
+        }
+        RunState::Interrupted | RunState::Pending => {}
+    }
+    let resume = run_state(&dir) == RunState::Interrupted;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.max(1))
+        .build()
+        .map_err(|e| CampaignError::Threads(e.to_string()))?;
+    let opts = RunOptions {
+        out_dir: dir.clone(),
+        resume,
+        format: None,
+        progress: false,
+        threads: pool.current_num_threads(),
+    };
+    let scenario = dir.join("scenario.toml");
+    // A panic in the solver is a failed run, not a failed campaign.
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        pool.install(|| run(&scenario, &opts))
+    }));
+    let error = match result {
+        Ok(Ok(report)) => {
+            let status = dir.join(STATUS_FILE);
+            match std::fs::remove_file(&status) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                    return Err(CampaignError::Write {
+                        path: status,
+                        message: e.to_string(),
+                    });
+                }
+                _ => {}
+            }
+            return Ok(Outcome::Finished {
+                wall_time_s: report.wall_time_s,
+                resumed: report.resumed_from_step.is_some(),
+            });
+        }
+        Ok(Err(e)) => e.to_string(),
+        Err(p) => format!("the solver panicked: {}", panic_message(p.as_ref())),
+    };
+    let status = StatusFile {
+        status: "failed".into(),
+        error: error.clone(),
+        written_utc: crate::provenance::now_utc_rfc3339(),
+    };
+    let path = dir.join(STATUS_FILE);
+    let text = toml::to_string(&status).map_err(|e| CampaignError::Write {
+        path: path.clone(),
+        message: e.to_string(),
+    })?;
+    write_atomic(&path, text.as_bytes())?;
+    Ok(Outcome::Failed(error))
+}
+
+/// How to run a campaign locally.
+#[derive(Clone, Debug)]
+pub struct LocalOptions {
+    /// Runs at the same time.
+    pub jobs: usize,
+    /// Worker threads of each run.
+    pub threads_per_run: usize,
+    /// Run failed runs again.
+    pub retry_failed: bool,
+    /// Draw a progress bar on stderr.
+    pub progress: bool,
+}
+
+/// What a local campaign run did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LocalReport {
+    /// Runs in the campaign.
+    pub total: usize,
+    /// Runs that had finished before this invocation.
+    pub finished_before: usize,
+    /// Runs that had failed before and were not retried.
+    pub failed_before: usize,
+    /// Runs finished by this invocation (`resumed` of them from a checkpoint).
+    pub finished_now: usize,
+    /// Of `finished_now`, those resumed from a checkpoint.
+    pub resumed: usize,
+    /// Runs that failed in this invocation: (index, error).
+    pub failed_now: Vec<(usize, String)>,
+}
+
+enum Event {
+    Started,
+    Done(usize, Result<Outcome, CampaignError>),
+}
+
+/// Runs every unfinished run of a planned campaign, `jobs` at a time.
+pub fn run_local(cd: &CampaignDir, opts: &LocalOptions) -> Result<LocalReport, CampaignError> {
+    let mut report = LocalReport {
+        total: cd.runs.len(),
+        ..LocalReport::default()
+    };
+    let mut queue = Vec::new();
+    for r in &cd.runs {
+        match run_state(&run_dir(&cd.dir, r.index)) {
+            RunState::Finished => report.finished_before += 1,
+            RunState::Failed(_) if !opts.retry_failed => report.failed_before += 1,
+            _ => queue.push(r.index),
+        }
+    }
+    if queue.is_empty() {
+        return Ok(report);
+    }
+
+    let bar = if opts.progress {
+        let b = indicatif::ProgressBar::new(queue.len() as u64);
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:30}] {pos}/{len} runs this session, ETA {eta_precise}  {msg}",
+        ) {
+            b.set_style(style.progress_chars("=> "));
+        }
+        b.enable_steady_tick(Duration::from_millis(500));
+        b
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+
+    let next = AtomicUsize::new(0);
+    let stop = AtomicBool::new(false);
+    let (tx, rx) = mpsc::channel::<Event>();
+    let mut first_error = None;
+    std::thread::scope(|s| {
+        for _ in 0..opts.jobs.clamp(1, queue.len()) {
+            let tx = tx.clone();
+            let (queue, next, stop) = (&queue, &next, &stop);
+            s.spawn(move || {
+                while !stop.load(Ordering::SeqCst) {
+                    let k = next.fetch_add(1, Ordering::SeqCst);
+                    let Some(&index) = queue.get(k) else { break };
+                    let _ = tx.send(Event::Started);
+                    let r = run_one(cd, index, opts.threads_per_run, opts.retry_failed);
+                    let _ = tx.send(Event::Done(index, r));
+                }
+            });
+        }
+        drop(tx);
+        let mut running = 0usize;
+        for ev in rx {
+            match ev {
+                Event::Started => running += 1,
+                Event::Done(index, r) => {
+                    running -= 1;
+                    bar.inc(1);
+                    match r {
+                        Ok(Outcome::Finished { resumed, .. }) => {
+                            report.finished_now += 1;
+                            report.resumed += usize::from(resumed);
+                        }
+                        Ok(Outcome::Failed(e)) => {
+                            bar.println(format!("run {} failed: {e}", run_id(index)));
+                            report.failed_now.push((index, e));
+                        }
+                        // Another process finished or failed it meanwhile.
+                        Ok(Outcome::AlreadyFinished) => report.finished_before += 1,
+                        Ok(Outcome::AlreadyFailed(_)) => report.failed_before += 1,
+                        Err(e) => {
+                            stop.store(true, Ordering::SeqCst);
+                            first_error.get_or_insert(e);
+                        }
+                    }
+                }
+            }
+            bar.set_message(format!(
+                "{} of {} done, {running} running, {} failed",
+                report.finished_before + report.finished_now,
+                report.total,
+                report.failed_before + report.failed_now.len()
+            ));
+        }
+    });
+    bar.finish_and_clear();
+    report.failed_now.sort_by_key(|(i, _)| *i);
+    match first_error {
+        Some(e) => Err(e),
+        None => Ok(report),
+    }
+}
