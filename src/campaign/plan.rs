@@ -233,10 +233,15 @@ pub fn run_scenario(
 ) -> Result<String, CampaignError> {
     let mut doc = base.clone();
     for (p, &v) in campaign.parameters.iter().zip(&run.values) {
-        keypath::set_number(&mut doc, &p.key, v).map_err(|message| CampaignError::KeyPath {
-            path: base_path.to_path_buf(),
-            key: p.key.clone(),
-            message: format!("{message} (parameter `{}`)", p.name),
+        keypath::set_number(&mut doc, &p.key, v).map_err(|message| CampaignError::Invalid {
+            path: campaign.path.clone(),
+            line: p.line,
+            key: format!("parameters.{}.key", p.name),
+            message: format!(
+                "`{}` cannot be set in the base scenario {}: {message}",
+                p.key,
+                base_path.display()
+            ),
         })?;
     }
     set_seeds(&mut doc, run.seed);

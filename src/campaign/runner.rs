@@ -196,7 +196,7 @@ pub struct LocalOptions {
     pub threads_per_run: usize,
     /// Run failed runs again.
     pub retry_failed: bool,
-    /// Draw a progress bar on stderr.
+    /// Draw a progress bar, and report each failure, on stderr.
     pub progress: bool,
 }
 
@@ -285,7 +285,9 @@ pub fn run_local(cd: &CampaignDir, opts: &LocalOptions) -> Result<LocalReport, C
                             report.resumed += usize::from(resumed);
                         }
                         Ok(Outcome::Failed(e)) => {
-                            bar.println(format!("run {} failed: {e}", run_id(index)));
+                            if opts.progress {
+                                bar.suspend(|| eprintln!("run {} failed: {e}", run_id(index)));
+                            }
                             report.failed_now.push((index, e));
                         }
                         // Another process finished or failed it meanwhile.

@@ -70,6 +70,9 @@ pub struct Parameter {
     pub max: f64,
     /// Design scale.
     pub scale: Scale,
+    /// 1-based line of the parameter's `key` in the campaign file, for errors found later
+    /// (a key path missing from the base scenario).
+    pub line: usize,
 }
 
 impl Parameter {
@@ -157,15 +160,18 @@ struct Locator<'a> {
 }
 
 impl Locator<'_> {
-    fn err(&self, offset: usize, key: &str, message: impl Into<String>) -> CampaignError {
-        let line = self.text[..offset.min(self.text.len())]
+    fn line(&self, offset: usize) -> usize {
+        self.text[..offset.min(self.text.len())]
             .bytes()
             .filter(|&b| b == b'\n')
             .count()
-            + 1;
+            + 1
+    }
+
+    fn err(&self, offset: usize, key: &str, message: impl Into<String>) -> CampaignError {
         CampaignError::Invalid {
             path: self.path.to_path_buf(),
-            line,
+            line: self.line(offset),
             key: key.to_string(),
             message: message.into(),
         }
@@ -285,6 +291,7 @@ impl Campaign {
                     min,
                     max,
                     scale,
+                    line: loc.line(p.key.span().start),
                 },
             ));
         }
@@ -399,6 +406,7 @@ energy = "run.last.total_energy_j"
             min: 0.0,
             max: 500.0,
             scale: Scale::Log10Offset { offset: 1.0 },
+            line: 1,
         };
         assert!((p.from_unit(0.0) - 0.0).abs() < 1e-12);
         assert!((p.from_unit(1.0) - 500.0).abs() < 1e-9);

@@ -139,7 +139,7 @@ fn invert(args: &InvertArgs) -> Result<()> {
     let sampler = EnsembleSampler::new(config.clone());
     let bar = progress_bar(args.quiet, args.steps);
     let mut on_step = |p: &inference::Progress| {
-        if p.step % 50 == 0 || p.step == p.max_steps {
+        if p.step.is_multiple_of(50) || p.step == p.max_steps {
             bar.set_position(p.step as u64);
             let tau = p.tau_max.map_or("–".to_string(), |t| format!("{t:.0}"));
             bar.set_message(format!("acceptance {:.2}, τmax {tau}", p.acceptance));

@@ -498,3 +498,129 @@ pub fn update_smoothing_lengths(p: &mut Particles, cfg: &SolverConfig) {
             }
         });
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sph::conservation::Conserved;
+    use crate::sph::eos::{Eos, IdealGas};
+    use crate::sph::interactions::ViscosityParams;
+    use crate::sph::kernel::{Kernel, KernelKind};
+    use rand::{RngExt, SeedableRng, rngs::StdRng};
+
+    fn gas_cube(side: usize, seed: u64, balsara: bool) -> Simulation {
+        let mut rng = StdRng::seed_from_u64(seed);
+        let dx = 1.0 / side as f64;
+        let eta = h_factor_for_neighbours(50.0, 3);
+        let mut p = Particles::default();
+        for k in 0..side {
+            for j in 0..side {
+                for i in 0..side {
+                    let mut x = [i as f64 * dx, j as f64 * dx, k as f64 * dx];
+                    for c in &mut x {
+                        *c += 0.2 * dx * rng.random_range(-1.0..1.0);
+                    }
+                    let v = [
+                        rng.random_range(-1.0..1.0),
+                        rng.random_range(-1.0..1.0),
+                        rng.random_range(-1.0..1.0),
+                    ];
+                    let u = rng.random_range(0.5..2.0);
+                    p.push(x, v, dx.powi(3), 1.0, u, eta * dx, (i % 2) as u16);
+                }
+            }
+        }
+        let mats = (0..2)
+            .map(|k| SphMaterial {
+                name: format!("gas{k}"),
+                eos: Eos::IdealGas(IdealGas {
+                    gamma: if k == 0 { 1.4 } else { 5.0 / 3.0 },
+                }),
+                viscosity: ViscosityParams {
+                    alpha: 1.0 + k as f64,
+                    beta: 2.0,
+                    balsara,
+                },
+            })
+            .collect();
+        let config = SolverConfig {
+            rhs: RhsConfig {
+                kernel: Kernel::new(KernelKind::WendlandC2, 3),
+                density_mode: DensityMode::Continuity,
+                max_neighbours: 512,
+            },
+            time_step: TimeStepConfig::default(),
+            h_factor: eta,
+            h_min_m: 0.1 * eta * dx,
+            h_max_m: 10.0 * eta * dx,
+        };
+        Simulation::new(p, mats, config).unwrap()
+    }
+
+    #[test]
+    fn momentum_and_angular_momentum_conserved_to_round_off_energy_drift_small() {
+        for balsara in [false, true] {
+            let mut sim = gas_cube(10, 11, balsara);
+            let c0 = Conserved::of(&sim.particles);
+            for _ in 0..30 {
+                sim.advance(f64::INFINITY).unwrap();
+            }
+            let c1 = Conserved::of(&sim.particles);
+            let scale = c0.momentum_scale_kgms;
+            for a in 0..3 {
+                let dp = (c1.momentum_kgms[a] - c0.momentum_kgms[a]).abs();
+                assert!(dp < 1e-14 * scale, "ΔP[{a}] = {dp:e} (scale {scale:e})");
+                // Pair forces are central, so angular momentum is conserved as well; the box
+                // is of unit size, so Σ m|v| also sets the scale of L (measured ΔL ≈ 1e-16).
+                let dl = (c1.angular_momentum_kgm2s[a] - c0.angular_momentum_kgm2s[a]).abs();
+                assert!(dl < 1e-13 * scale, "ΔL[{a}] = {dl:e}");
+            }
+            let drift = (c1.total_energy_j - c0.total_energy_j) / c0.total_energy_j;
+            // Second-order integrator at CFL 0.3 on a random velocity field: measured 3e-4 (3e-5
+            // with the Balsara switch).
+            assert!(drift.abs() < 2e-3, "energy drift {drift:e}");
+            assert!(c1.kinetic_energy_j < c0.kinetic_energy_j, "viscosity must dissipate");
+        }
+    }
+
+    #[test]
+    fn non_finite_state_is_reported_with_particle_and_field() {
+        let sim = gas_cube(4, 1, false);
+        let (mut p, mats, cfg) = (sim.particles.clone(), sim.materials.clone(), sim.config);
+        p.internal_energy_jkg[5] = f64::NAN;
+        let e = Simulation::new(p, mats, cfg).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                SolverError::NonFinite {
+                    step: 0,
+                    particle: 5,
+                    quantity: "internal energy",
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        let msg = e.to_string();
+        assert!(msg.contains("particle 5") && msg.contains("step 0"), "{msg}");
+    }
+
+    #[test]
+    fn time_step_obeys_each_criterion() {
+        let sim = gas_cube(6, 2, false);
+        let lim = sim.time_step();
+        let p = &sim.particles;
+        let d = sim.derivatives();
+        for i in 0..p.len() {
+            let vis = &sim.materials[p.material[i] as usize].viscosity;
+            let c = p.sound_speed_ms[i];
+            let h = p.smoothing_length_m[i];
+            let cfl = 0.3 * h / (c + 1.2 * (vis.alpha * c + vis.beta * d.max_mu_ms[i]));
+            assert!(lim.dt_s <= cfl * (1.0 + 1e-15));
+            let a = d.acceleration_ms2[i];
+            let amag = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+            assert!(lim.dt_s <= 0.25 * (h / amag).sqrt() * (1.0 + 1e-15));
+        }
+        assert!(lim.dt_s > 0.0 && lim.particle < p.len());
+    }
+}

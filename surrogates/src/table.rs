@@ -103,7 +103,7 @@ impl TrainingTable {
         Self::from_csv_reader(std::io::BufReader::new(f), spec)
     }
 
-    /// Read CSV from any reader.
+    /// Read CSV from any reader. Lines starting with `#` are comments (provenance headers).
     pub fn from_csv_reader<R: Read>(
         r: R,
         spec: &TableSpec,
@@ -113,6 +113,7 @@ impl TrainingTable {
             .has_headers(true)
             .trim(csv::Trim::All)
             .flexible(false)
+            .comment(Some(b'#'))
             .from_reader(r);
         let header: Vec<String> = rdr
             .headers()

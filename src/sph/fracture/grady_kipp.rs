@@ -223,7 +223,7 @@ pub fn young_modulus_pa(bulk_modulus_pa: f64, shear_modulus_pa: f64) -> f64 {
 /// Largest principal value of a stress tensor (tension positive).
 #[inline]
 pub fn max_principal_stress_pa(sigma: &Tensor3) -> f64 {
-    tensor::principal(sigma).0[0]
+    tensor::principal_values(sigma)[0]
 }
 
 /// Local tensile strain ε = σ1/((1 − D)E_Y); 0 once D = 1.

@@ -381,7 +381,8 @@ mod tests {
     }
 
     /// Cost of the per-particle solid-physics work (not a check): Hooke + Jaumann rate, the
-    /// Collins return, the principal-axis decomposition (fracture, artificial stress) and a
+    /// Collins return, the principal axes (artificial stress), the principal values alone
+    /// (fracture) and a
     /// compacting P-α update, in ns per particle.
     #[test]
     #[ignore = "timing, not a check"]
@@ -425,6 +426,11 @@ mod tests {
             acc += tensor::principal(&hooke::strain_rate(g)).0[0];
         }
         let eig_ns = t.elapsed().as_secs_f64() * 1e9 / n as f64;
+        let t = Instant::now();
+        for g in &grads {
+            acc += tensor::principal_values(&hooke::strain_rate(g))[0];
+        }
+        let values_ns = t.elapsed().as_secs_f64() * 1e9 / n as f64;
         let pa = PAlpha {
             alpha0: 1.25,
             elastic_limit_pa: 200e6,
@@ -441,7 +447,7 @@ mod tests {
         let palpha_ns = t.elapsed().as_secs_f64() * 1e9 / n as f64;
         black_box(acc);
         eprintln!(
-            "per particle: stress rate + return {stress_ns:.0} ns, principal axes {eig_ns:.0} ns, \
+            "per particle: stress rate + return {stress_ns:.0} ns, principal axes {eig_ns:.0} ns, principal values only {values_ns:.0} ns, \
              compacting P-α update {palpha_ns:.0} ns"
         );
     }

@@ -87,6 +87,35 @@ pub fn principal(a: &Tensor3) -> ([f64; 3], [[f64; 3]; 3]) {
     (values, axes)
 }
 
+/// Principal values of a symmetric tensor in descending order, in closed form (the
+/// trigonometric solution of the characteristic cubic); several times cheaper than
+/// [`principal`] when the axes are not needed (e.g. σ1 for fracture). Accurate to better
+/// than 10⁻⁷ of the largest component (tested); nearly repeated values lose the most, through
+/// the arccos.
+pub fn principal_values(a: &Tensor3) -> [f64; 3] {
+    let (a01, a02, a12) = (
+        0.5 * (a[0][1] + a[1][0]),
+        0.5 * (a[0][2] + a[2][0]),
+        0.5 * (a[1][2] + a[2][1]),
+    );
+    let p1 = a01 * a01 + a02 * a02 + a12 * a12;
+    let q = trace(a) / 3.0;
+    let (d0, d1, d2) = (a[0][0] - q, a[1][1] - q, a[2][2] - q);
+    let p2 = d0 * d0 + d1 * d1 + d2 * d2 + 2.0 * p1;
+    if p2 == 0.0 {
+        return [q; 3];
+    }
+    let p = (p2 / 6.0).sqrt();
+    // det((A − qI)/p)/2, clamped against round-off.
+    let det =
+        d0 * (d1 * d2 - a12 * a12) - a01 * (a01 * d2 - a12 * a02) + a02 * (a01 * a12 - d1 * a02);
+    let r = (det / (2.0 * p * p * p)).clamp(-1.0, 1.0);
+    let phi = r.acos() / 3.0;
+    let largest = q + 2.0 * p * phi.cos();
+    let smallest = q + 2.0 * p * (phi + 2.0 * std::f64::consts::FRAC_PI_3).cos();
+    [largest, 3.0 * q - largest - smallest, smallest]
+}
+
 /// Builds `Σ_k values[k]·axes[k] ⊗ axes[k]` (the inverse of [`principal`]).
 pub fn from_principal(values: [f64; 3], axes: &[[f64; 3]; 3]) -> Tensor3 {
     std::array::from_fn(|i| {
@@ -128,5 +157,24 @@ mod tests {
             }
         }
         assert!((values.iter().sum::<f64>() - trace(&a)).abs() < 1e-12);
+        // The closed form agrees, also for diagonal, repeated and scaled tensors.
+        let cases = [
+            a,
+            [[5.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 2.0]],
+            [[2.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 2.0]],
+            [[1e9, 3e8, 0.0], [3e8, 1e9, 0.0], [0.0, 0.0, 1e9]],
+            [[0.0, 1.0, 1.0], [1.0, 0.0, 1.0], [1.0, 1.0, 0.0]],
+        ];
+        for c in cases {
+            let reference = principal(&c).0;
+            let fast = principal_values(&c);
+            let scale = c.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+            for k in 0..3 {
+                assert!(
+                    (fast[k] - reference[k]).abs() <= 1e-7 * scale,
+                    "{c:?}: {fast:?} vs {reference:?}"
+                );
+            }
+        }
     }
 }
