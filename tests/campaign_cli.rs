@@ -193,7 +193,7 @@ fn plan_run_collect_gives_one_ok_row_per_run() {
 
 #[test]
 fn a_campaign_killed_mid_run_resumes_to_the_uninterrupted_result() {
-    let dir = setup(400, 3);
+    let dir = setup(1000, 3);
     let reference = plan_run_collect(dir.path(), "reference");
 
     ok(&ejecta(
