@@ -10,13 +10,13 @@ use std::hint::black_box;
 use criterion::{BenchmarkId, Criterion, Throughput};
 use ejecta::sph::derivatives::{DensityMode, RhsConfig};
 use ejecta::sph::eos::{Eos, IdealGas};
+use ejecta::sph::integrator::Simulation;
 use ejecta::sph::integrator::{SolverConfig, TimeStepConfig, h_factor_for_neighbours};
 use ejecta::sph::interactions::ViscosityParams;
 use ejecta::sph::kernel::{Kernel, KernelKind};
 use ejecta::sph::material_table::SphMaterial;
 use ejecta::sph::neighbours::find_neighbours;
 use ejecta::sph::particles::Particles;
-use ejecta::sph::integrator::Simulation;
 
 fn lattice(side: usize) -> Simulation {
     let dx = 1.0 / side as f64;
@@ -25,7 +25,11 @@ fn lattice(side: usize) -> Simulation {
     for k in 0..side {
         for j in 0..side {
             for i in 0..side {
-                let x = [(i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx, (k as f64 + 0.5) * dx];
+                let x = [
+                    (i as f64 + 0.5) * dx,
+                    (j as f64 + 0.5) * dx,
+                    (k as f64 + 0.5) * dx,
+                ];
                 let v = [-(x[0] - 0.5), -(x[1] - 0.5), -(x[2] - 0.5)];
                 p.push(x, v, dx.powi(3), 1.0, 1.0, eta * dx, 0);
             }
@@ -100,8 +104,13 @@ fn bench_neighbours(c: &mut Criterion) {
         group.bench_function(BenchmarkId::new(format!("{threads}-thread"), n), |b| {
             b.iter(|| {
                 pool.install(|| {
-                    black_box(find_neighbours(&p.position_m, &p.smoothing_length_m, 3, 512))
-                        .map(|l| l.total())
+                    black_box(find_neighbours(
+                        &p.position_m,
+                        &p.smoothing_length_m,
+                        3,
+                        512,
+                    ))
+                    .map(|l| l.total())
                 })
             })
         });

@@ -116,8 +116,14 @@ fn comparable(path: &Path) -> Rows {
 }
 
 fn plan_run_collect(dir: &Path, out: &str) -> PathBuf {
-    ok(&ejecta(dir, &["campaign", "plan", "campaign.toml", "--out", out]));
-    ok(&ejecta(dir, &["campaign", "run", out, "--jobs", "2", "--quiet"]));
+    ok(&ejecta(
+        dir,
+        &["campaign", "plan", "campaign.toml", "--out", out],
+    ));
+    ok(&ejecta(
+        dir,
+        &["campaign", "run", out, "--jobs", "2", "--quiet"],
+    ));
     let table = format!("{out}/table.csv");
     ok(&ejecta(dir, &["campaign", "collect", out, "--out", &table]));
     dir.join(table)
@@ -164,7 +170,9 @@ fn plan_run_collect_gives_one_ok_row_per_run() {
                 .unwrap(),
         )
         .unwrap();
-        let ke = summary["run"]["last"]["kinetic_energy_j"].as_float().unwrap();
+        let ke = summary["run"]["last"]["kinetic_energy_j"]
+            .as_float()
+            .unwrap();
         assert_eq!(r[3].parse::<f64>().unwrap(), ke);
         assert!(ke > 0.0);
         assert_eq!(
@@ -250,7 +258,10 @@ fn a_campaign_killed_mid_run_resumes_to_the_uninterrupted_result() {
 fn a_failed_run_is_recorded_not_retried_and_excluded_from_training() {
     let dir = setup(60, 5);
     let d = dir.path();
-    ok(&ejecta(d, &["campaign", "plan", "campaign.toml", "--out", "c"]));
+    ok(&ejecta(
+        d,
+        &["campaign", "plan", "campaign.toml", "--out", "c"],
+    ));
     let bad = d.join("c/runs/0002/scenario.toml");
     let good = std::fs::read_to_string(&bad).unwrap();
     std::fs::write(&bad, good.replace("[run]", "[run]\nbogus_key = 1")).unwrap();
@@ -268,7 +279,9 @@ fn a_failed_run_is_recorded_not_retried_and_excluded_from_training() {
     let out = ejecta(d, &["campaign", "run", "c"]);
     let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
     assert!(
-        stderr.contains("4 finished before, 0 finished now (0 resumed), 0 failed now, 1 failed before"),
+        stderr.contains(
+            "4 finished before, 0 finished now (0 resumed), 0 failed now, 1 failed before"
+        ),
         "{stderr}"
     );
     ok(&ejecta(d, &["campaign", "collect", "c", "--out", "t.csv"]));
@@ -302,11 +315,17 @@ fn a_failed_run_is_recorded_not_retried_and_excluded_from_training() {
     );
     let stdout = ok(&out);
     let all = format!("{stdout}{}", String::from_utf8_lossy(&out.stderr));
-    assert!(all.contains("0002"), "train output does not name the failed run:\n{all}");
+    assert!(
+        all.contains("0002"),
+        "train output does not name the failed run:\n{all}"
+    );
 
     // --retry-failed runs it again once the scenario is fixed.
     std::fs::write(&bad, good).unwrap();
-    ok(&ejecta(d, &["campaign", "run", "c", "--retry-failed", "--quiet"]));
+    ok(&ejecta(
+        d,
+        &["campaign", "run", "c", "--retry-failed", "--quiet"],
+    ));
     assert!(!d.join("c/runs/0002/status.toml").exists());
     assert!(d.join("c/runs/0002/summary.toml").exists());
 }
@@ -315,19 +334,32 @@ fn a_failed_run_is_recorded_not_retried_and_excluded_from_training() {
 fn slurm_job_array_lists_only_pending_runs() {
     let dir = setup(60, 5);
     let d = dir.path();
-    ok(&ejecta(d, &["campaign", "plan", "campaign.toml", "--out", "c"]));
+    ok(&ejecta(
+        d,
+        &["campaign", "plan", "campaign.toml", "--out", "c"],
+    ));
     for i in ["1", "2"] {
         ok(&ejecta(d, &["campaign", "run-one", "c", "--index", i]));
     }
     ok(&ejecta(
         d,
-        &["campaign", "slurm", "c", "--partition", "debug", "--time", "0:10:00"],
+        &[
+            "campaign",
+            "slurm",
+            "c",
+            "--partition",
+            "debug",
+            "--time",
+            "0:10:00",
+        ],
     ));
     let job = std::fs::read_to_string(d.join("c/submit.sbatch")).unwrap();
     assert!(job.contains("#SBATCH --array=0,3-4\n"), "{job}");
     assert!(job.contains("#SBATCH --cpus-per-task=1\n"), "{job}");
     assert!(job.contains("#SBATCH --partition=debug\n"), "{job}");
-    let exe = Path::new(env!("CARGO_BIN_EXE_ejecta")).canonicalize().unwrap();
+    let exe = Path::new(env!("CARGO_BIN_EXE_ejecta"))
+        .canonicalize()
+        .unwrap();
     assert!(
         job.contains(&format!(
             "'{}' campaign run-one '{}' --index \"$SLURM_ARRAY_TASK_ID\"",
@@ -364,7 +396,10 @@ fn malformed_campaign_files_give_clear_errors() {
         ),
         (
             good.replace("max = 2.0", "max = 0.5"),
-            &["bad.toml:10: key `parameters.rho_left.max`", "greater than min"],
+            &[
+                "bad.toml:10: key `parameters.rho_left.max`",
+                "greater than min",
+            ],
         ),
         (
             good.replace("left.density_kgm3", "left.densty_kgm3"),
@@ -377,10 +412,7 @@ fn malformed_campaign_files_give_clear_errors() {
             good.replace("[outputs]", "[outputz]"),
             &["bad.toml", "outputz"],
         ),
-        (
-            good.replace("tube.toml", "missing.toml"),
-            &["missing.toml"],
-        ),
+        (good.replace("tube.toml", "missing.toml"), &["missing.toml"]),
     ];
     for (text, wants) in cases {
         std::fs::write(d.join("bad.toml"), &text).unwrap();
@@ -392,9 +424,21 @@ fn malformed_campaign_files_give_clear_errors() {
     assert!(!d.join("x/design.csv").exists());
 
     // A different design into an existing plan is refused.
-    ok(&ejecta(d, &["campaign", "plan", "campaign.toml", "--out", "p"]));
+    ok(&ejecta(
+        d,
+        &["campaign", "plan", "campaign.toml", "--out", "p"],
+    ));
     std::fs::write(d.join("other.toml"), campaign(4, 12, "sobol")).unwrap();
-    let stderr = fails(&ejecta(d, &["campaign", "plan", "other.toml", "--out", "p"]));
-    assert!(stderr.contains("already exists with different contents"), "{stderr}");
-    ok(&ejecta(d, &["campaign", "plan", "campaign.toml", "--out", "p"]));
+    let stderr = fails(&ejecta(
+        d,
+        &["campaign", "plan", "other.toml", "--out", "p"],
+    ));
+    assert!(
+        stderr.contains("already exists with different contents"),
+        "{stderr}"
+    );
+    ok(&ejecta(
+        d,
+        &["campaign", "plan", "campaign.toml", "--out", "p"],
+    ));
 }

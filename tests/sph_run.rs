@@ -87,7 +87,11 @@ fn resumed_run_equals_uninterrupted_run_bit_for_bit() {
     let resumed = tmp.path().join("resumed");
     std::fs::create_dir_all(resumed.join("checkpoints")).unwrap();
     let ck20 = checkpoint::path_for(&full.join("checkpoints"), 20);
-    std::fs::copy(&ck20, checkpoint::path_for(&resumed.join("checkpoints"), 20)).unwrap();
+    std::fs::copy(
+        &ck20,
+        checkpoint::path_for(&resumed.join("checkpoints"), 20),
+    )
+    .unwrap();
     let r2 = in_pool(2, || run(&scenario, &opts(&resumed, true))).unwrap();
     assert_eq!(r2.resumed_from_step, Some(20));
     assert_eq!(r2.steps, report.steps);
@@ -135,7 +139,10 @@ fn resume_refuses_a_different_scenario() {
     let scenario = write_scenario(tmp.path(), BLAST);
     let out = tmp.path().join("out");
     run(&scenario, &opts(&out, false)).unwrap();
-    let other = write_scenario(tmp.path(), &BLAST.replace("blast_energy_j = 1.0", "blast_energy_j = 2.0"));
+    let other = write_scenario(
+        tmp.path(),
+        &BLAST.replace("blast_energy_j = 1.0", "blast_energy_j = 2.0"),
+    );
     let e = run(&other, &opts(&out, true)).unwrap_err().to_string();
     assert!(e.contains("SHA-256") && e.contains("scenario.toml"), "{e}");
 }
@@ -161,29 +168,66 @@ fn cli_writes_documented_outputs() {
     let scenario = write_scenario(tmp.path(), BLAST);
     let out = tmp.path().join("cli");
     let status = Command::new(env!("CARGO_BIN_EXE_ejecta"))
-        .args(["simulate", scenario.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .args([
+            "simulate",
+            scenario.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
         .args(["--threads", "2", "--format", "vtu", "--quiet"])
         .status()
         .unwrap();
     assert!(status.success());
-    for f in ["log.csv", "summary.toml", "snapshots/00000.vtu", "snapshots/00004.vtu"] {
+    for f in [
+        "log.csv",
+        "summary.toml",
+        "snapshots/00000.vtu",
+        "snapshots/00004.vtu",
+    ] {
         assert!(out.join(f).exists(), "{f} missing");
     }
     let summary: toml::Value =
         toml::from_str(&std::fs::read_to_string(out.join("summary.toml")).unwrap()).unwrap();
     assert_eq!(summary["provenance"]["threads"].as_integer(), Some(2));
     assert_eq!(
-        summary["provenance"]["scenario_sha256"].as_str().map(str::len),
+        summary["provenance"]["scenario_sha256"]
+            .as_str()
+            .map(str::len),
         Some(64)
     );
     assert_eq!(summary["run"]["time_s"].as_float(), Some(0.08));
 
     let bad = write_scenario(tmp.path(), &BLAST.replace("spacing_m", "spacing"));
     let output = Command::new(env!("CARGO_BIN_EXE_ejecta"))
-        .args(["simulate", bad.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"])
+        .args([
+            "simulate",
+            bad.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ])
         .output()
         .unwrap();
     assert!(!output.status.success());
     let err = String::from_utf8_lossy(&output.stderr);
-    assert!(err.contains("scenario.toml") && err.contains("spacing"), "{err}");
+    assert!(
+        err.contains("scenario.toml") && err.contains("spacing"),
+        "{err}"
+    );
+}
+
+#[test]
+fn shipped_examples_parse_and_build() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for (name, particles) in [("sod.toml", 900), ("sedov.toml", 16_135)] {
+        let path = root.join("examples").join(name);
+        let s = ejecta::sph::scenario::Scenario::load(&path).unwrap();
+        let setup = s.build(&path, path.parent().unwrap()).unwrap();
+        assert_eq!(setup.particles.len(), particles, "{name}");
+        assert_eq!(
+            s.output.format,
+            ejecta::sph::scenario::SnapshotFormat::Csv,
+            "{name}"
+        );
+    }
 }

@@ -110,7 +110,10 @@ fn crossing(rows: &[(f64, f64, f64, f64)], level: f64, lo: f64, hi: f64) -> f64 
 fn sod_matches_exact_riemann_solution() {
     let ex = exact();
     let extra = "density = \"summation\"";
-    let l1: Vec<f64> = [200, 400].iter().map(|&n| l1_density(&run(n, extra), &ex)).collect();
+    let l1: Vec<f64> = [200, 400]
+        .iter()
+        .map(|&n| l1_density(&run(n, extra), &ex))
+        .collect();
     let rows = run(800, extra);
     let l1_800 = l1_density(&rows, &ex);
     let rho_l = ex.star_density(true);
@@ -134,11 +137,23 @@ fn sod_matches_exact_riemann_solution() {
         l1[0], l1[1]
     );
     assert!((shock / shock_exact - 1.0).abs() < 0.02, "shock at {shock}");
-    assert!((contact / contact_exact - 1.0).abs() < 0.02, "contact at {contact}");
+    assert!(
+        (contact / contact_exact - 1.0).abs() < 0.02,
+        "contact at {contact}"
+    );
     assert!(plateau.len() > 20);
-    assert!((p_mean / ex.p_star - 1.0).abs() < 0.01, "plateau p = {p_mean}");
-    assert!((u_mean / ex.u_star - 1.0).abs() < 0.01, "plateau u = {u_mean}");
+    assert!(
+        (p_mean / ex.p_star - 1.0).abs() < 0.01,
+        "plateau p = {p_mean}"
+    );
+    assert!(
+        (u_mean / ex.u_star - 1.0).abs() < 0.01,
+        "plateau u = {u_mean}"
+    );
     assert!(l1_800 < 5e-3, "L1 = {l1_800}");
-    assert!(l1[0] > l1[1] && l1[1] > l1_800, "L1 must fall with N: {l1:?} {l1_800}");
+    assert!(
+        l1[0] > l1[1] && l1[1] > l1_800,
+        "L1 must fall with N: {l1:?} {l1_800}"
+    );
     assert!(order >= 0.8, "L1 convergence order {order} < 0.8");
 }

@@ -72,7 +72,13 @@ pub fn collect(cd: &CampaignDir) -> Result<Table, CampaignError> {
             RunState::Finished => read_summary(&dir),
             _ => None,
         };
-        let mut provenance = [String::new(), String::new(), String::new(), r.seed.to_string(), String::new()];
+        let mut provenance = [
+            String::new(),
+            String::new(),
+            String::new(),
+            r.seed.to_string(),
+            String::new(),
+        ];
         match (&state, &summary) {
             (RunState::Finished, Some(s)) => {
                 let path = dir.join(SUMMARY_FILE);

@@ -161,7 +161,10 @@ mod tests {
             .map(|_| min_distance(&latin_hypercube(20, 5, &mut rng)))
             .sum::<f64>()
             / 50.0;
-        assert!(maximin > 1.2 * mean, "maximin {maximin} vs mean single {mean}");
+        assert!(
+            maximin > 1.2 * mean,
+            "maximin {maximin} vs mean single {mean}"
+        );
         // And never worse than the first candidate it started from.
         let mut rng = StdRng::seed_from_u64(42);
         let first = min_distance(&latin_hypercube(20, 5, &mut rng));

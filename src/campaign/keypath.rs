@@ -104,7 +104,10 @@ pub fn get<'a>(root: &'a Table, path: &str) -> Result<&'a Value, String> {
                 ));
             }
             (Step::Index(i), v) => {
-                return Err(format!("`{done}` is {}, not an array for [{i}]", describe(v)));
+                return Err(format!(
+                    "`{done}` is {}, not an array for [{i}]",
+                    describe(v)
+                ));
             }
         };
         match step {
@@ -147,10 +150,8 @@ mod tests {
     use super::*;
 
     fn doc() -> Table {
-        toml::from_str(
-            "a = 1\n[m.gas]\nrho = 2.5\nname = \"x\"\n[[initial]]\nleft = { p = 1.0 }\n",
-        )
-        .unwrap()
+        toml::from_str("a = 1\n[m.gas]\nrho = 2.5\nname = \"x\"\n[[initial]]\nleft = { p = 1.0 }\n")
+            .unwrap()
     }
 
     #[test]

@@ -117,10 +117,13 @@ pub fn write_job_file(
     if indices.is_empty() {
         return Ok(None);
     }
-    let dir = cd.dir.canonicalize().map_err(|source| CampaignError::Read {
-        path: cd.dir.clone(),
-        source,
-    })?;
+    let dir = cd
+        .dir
+        .canonicalize()
+        .map_err(|source| CampaignError::Read {
+            path: cd.dir.clone(),
+            source,
+        })?;
     let logs = dir.join("slurm");
     std::fs::create_dir_all(&logs).map_err(|e| CampaignError::Write {
         path: logs.clone(),
@@ -196,8 +199,11 @@ mod tests {
         assert!(s.contains("#SBATCH --cpus-per-task=4\n"));
         assert!(s.contains("#SBATCH --partition=debug\n"));
         assert!(s.contains("#SBATCH --time=1:00:00\n"));
-        assert!(s.contains(
-            "exec '/bin/ejecta' campaign run-one '/c/it'\\''s' --index \"$SLURM_ARRAY_TASK_ID\""
-        ), "{s}");
+        assert!(
+            s.contains(
+                "exec '/bin/ejecta' campaign run-one '/c/it'\\''s' --index \"$SLURM_ARRAY_TASK_ID\""
+            ),
+            "{s}"
+        );
     }
 }

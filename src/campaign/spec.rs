@@ -186,7 +186,10 @@ fn check_column(name: &str) -> Result<(), String> {
             "`{name}` is not a usable column name (letters, digits, `_`, `-`, `.`)"
         ));
     }
-    if RESERVED_COLUMNS.iter().any(|r| r.eq_ignore_ascii_case(name)) {
+    if RESERVED_COLUMNS
+        .iter()
+        .any(|r| r.eq_ignore_ascii_case(name))
+    {
         return Err(format!(
             "`{name}` is a reserved column of the training table ({})",
             RESERVED_COLUMNS.join(", ")
@@ -226,7 +229,11 @@ impl Campaign {
         };
         let runs = *raw.runs.get_ref();
         if runs < 1 {
-            return Err(loc.err(raw.runs.span().start, "runs", format!("must be ≥ 1, got {runs}")));
+            return Err(loc.err(
+                raw.runs.span().start,
+                "runs",
+                format!("must be ≥ 1, got {runs}"),
+            ));
         }
         let runs = runs as usize;
 
@@ -440,7 +447,10 @@ energy = "run.last.total_energy_j"
         let e = error(&GOOD.replace("runs = 4", "runs = 4\ndesign = \"grid\""));
         assert!(e.contains(":5: key `design`: unknown design `grid`"), "{e}");
         let e = error(&GOOD.replace("log10-offset", "log"));
-        assert!(e.contains("key `parameters.alpha.scale`: unknown scale"), "{e}");
+        assert!(
+            e.contains("key `parameters.alpha.scale`: unknown scale"),
+            "{e}"
+        );
         let e = error(&GOOD.replace("offset = 1\n", ""));
         assert!(e.contains("min + offset must be > 0"), "{e}");
         let e = error(&GOOD.replace("[outputs]\n", "[outputs]\nseed = \"x\"\n"));

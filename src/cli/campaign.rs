@@ -171,9 +171,9 @@ pub fn run(args: &CampaignArgs) -> Result<()> {
             let id = run_id(*index);
             match run_one(&cd, *index, threads, *retry_failed)? {
                 Outcome::AlreadyFinished => eprintln!("run {id} had finished; nothing to do"),
-                Outcome::AlreadyFailed(e) => eprintln!(
-                    "run {id} had failed ({e}); not retried (use --retry-failed)"
-                ),
+                Outcome::AlreadyFailed(e) => {
+                    eprintln!("run {id} had failed ({e}); not retried (use --retry-failed)")
+                }
                 Outcome::Finished {
                     wall_time_s,
                     resumed,

@@ -27,7 +27,7 @@ pub struct InvertArgs {
     /// Observation file (TOML): priors, nuisance parameters, observations, surrogate path.
     #[arg(long, value_name = "FILE")]
     pub obs: PathBuf,
-    /// Output folder [default: results/<obs file stem>].
+    /// Output folder [default: `results/<obs file stem>`].
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Seed of all sampler randomness (same seed → identical posterior.csv on any thread count).

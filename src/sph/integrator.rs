@@ -579,7 +579,10 @@ mod tests {
             // Second-order integrator at CFL 0.3 on a random velocity field: measured 3e-4 (3e-5
             // with the Balsara switch).
             assert!(drift.abs() < 2e-3, "energy drift {drift:e}");
-            assert!(c1.kinetic_energy_j < c0.kinetic_energy_j, "viscosity must dissipate");
+            assert!(
+                c1.kinetic_energy_j < c0.kinetic_energy_j,
+                "viscosity must dissipate"
+            );
         }
     }
 
@@ -602,7 +605,10 @@ mod tests {
             "{e}"
         );
         let msg = e.to_string();
-        assert!(msg.contains("particle 5") && msg.contains("step 0"), "{msg}");
+        assert!(
+            msg.contains("particle 5") && msg.contains("step 0"),
+            "{msg}"
+        );
     }
 
     #[test]

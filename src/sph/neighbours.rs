@@ -216,10 +216,7 @@ pub fn find_neighbours(
         })
         .collect();
 
-    let mut reverse: Vec<(u32, u32)> = chunks
-        .iter()
-        .flat_map(|c| c.2.iter().copied())
-        .collect();
+    let mut reverse: Vec<(u32, u32)> = chunks.iter().flat_map(|c| c.2.iter().copied()).collect();
     reverse.sort_unstable();
     let mut offsets = Vec::with_capacity(n + 1);
     offsets.push(0usize);

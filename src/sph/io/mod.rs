@@ -46,7 +46,17 @@ mod tests {
 
     #[test]
     fn numbers_round_trip_and_stay_short() {
-        for v in [0.0, -0.0, 1.0, 0.1, -2.5e-17, 1e-300, 6.02e23, 123456.789, f64::MIN_POSITIVE] {
+        for v in [
+            0.0,
+            -0.0,
+            1.0,
+            0.1,
+            -2.5e-17,
+            1e-300,
+            6.02e23,
+            123456.789,
+            f64::MIN_POSITIVE,
+        ] {
             let mut s = String::new();
             push_number(&mut s, v);
             assert!(s.len() <= 24, "{s}");
