@@ -249,6 +249,20 @@ fn a_campaign_killed_mid_run_resumes_to_the_uninterrupted_result() {
         dir.path(),
         &["campaign", "collect", "killed", "--out", "killed.csv"],
     ));
+    ok(&ejecta(
+        dir.path(),
+        &[
+            "campaign",
+            "collect",
+            "killed",
+            "--out",
+            "prefixed.csv",
+            "--id-prefix",
+            "k-",
+        ],
+    ));
+    let (_, prefixed) = read_table(&dir.path().join("prefixed.csv"));
+    assert_eq!(prefixed[2][0], "k-0002");
     let resumed = comparable(&dir.path().join("killed.csv"));
     assert_eq!(resumed.len(), 3);
     assert_eq!(resumed, comparable(&reference));

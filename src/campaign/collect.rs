@@ -48,8 +48,9 @@ fn cell(v: &Value) -> Option<String> {
     }
 }
 
-/// Builds the table from the run folders.
-pub fn collect(cd: &CampaignDir) -> Result<Table, CampaignError> {
+/// Builds the table from the run folders; each `id` is `id_prefix` followed by the run folder
+/// name, so that tables of several campaigns can be concatenated with unique ids.
+pub fn collect(cd: &CampaignDir, id_prefix: &str) -> Result<Table, CampaignError> {
     let c = &cd.campaign;
     let mut header = vec!["id".to_string()];
     header.extend(c.parameters.iter().map(|p| p.name.clone()));
@@ -66,7 +67,7 @@ pub fn collect(cd: &CampaignDir) -> Result<Table, CampaignError> {
     for r in &cd.runs {
         let dir = run_dir(&cd.dir, r.index);
         let state = run_state(&dir);
-        let mut row = vec![run_id(r.index)];
+        let mut row = vec![format!("{id_prefix}{}", run_id(r.index))];
         row.extend(r.values.iter().map(|v| format!("{v}")));
         let summary = match state {
             RunState::Finished => read_summary(&dir),
@@ -131,9 +132,9 @@ pub fn render(table: &Table) -> Result<Vec<u8>, CampaignError> {
     w.into_inner().map_err(|e| to_err(&e))
 }
 
-/// Collects the table and writes it atomically to `out`.
-pub fn write_table(cd: &CampaignDir, out: &Path) -> Result<Table, CampaignError> {
-    let table = collect(cd)?;
+/// Collects the table (see [`collect`]) and writes it atomically to `out`.
+pub fn write_table(cd: &CampaignDir, id_prefix: &str, out: &Path) -> Result<Table, CampaignError> {
+    let table = collect(cd, id_prefix)?;
     write_atomic(out, &render(&table)?)?;
     Ok(table)
 }

@@ -110,8 +110,9 @@ pub fn maximin_lhs(n: usize, dim: usize, seed: u64, candidates: usize) -> Vec<Ve
     best
 }
 
-/// Points 0 … n − 1 of the Owen-scrambled Sobol sequence; `dim` must not exceed
-/// [`SOBOL_MAX_DIMENSIONS`] (the campaign file is checked for it).
+/// Points 0 … n − 1 of the Owen-scrambled Sobol sequence. Rows have
+/// min(`dim`, [`SOBOL_MAX_DIMENSIONS`]) coordinates; campaign files with more parameters are
+/// rejected when read.
 pub fn sobol(n: usize, dim: usize, seed: u64) -> Vec<Vec<f64>> {
     let h = mix_seed(seed);
     let scramble = (h ^ (h >> 32)) as u32;

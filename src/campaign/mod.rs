@@ -28,7 +28,7 @@ pub fn run_dir(campaign_dir: &Path, index: usize) -> PathBuf {
     campaign_dir.join(RUNS_DIR).join(run_id(index))
 }
 
-/// The id of run `index`: four digits or more, zero-padded (`0007`), as in the folder name.
+/// The id of run `index`: four digits, zero-padded (`0007`), as in the folder name.
 pub fn run_id(index: usize) -> String {
     format!("{index:04}")
 }

@@ -44,6 +44,9 @@ pub const RESERVED_COLUMNS: &[&str] = &[
     "wall_time_s",
 ];
 
+/// Most runs a campaign may have (run folders are `runs/0000` … `runs/9999`).
+pub const MAX_RUNS: usize = 10_000;
+
 /// How a parameter's unit-cube coordinate maps onto its range.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Scale {
@@ -228,11 +231,11 @@ impl Campaign {
                 .map_err(|m: String| loc.err(d.span().start, "design", m))?,
         };
         let runs = *raw.runs.get_ref();
-        if runs < 1 {
+        if !(1..=MAX_RUNS as i64).contains(&runs) {
             return Err(loc.err(
                 raw.runs.span().start,
                 "runs",
-                format!("must be ≥ 1, got {runs}"),
+                format!("must be between 1 and {MAX_RUNS}, got {runs}"),
             ));
         }
         let runs = runs as usize;
@@ -456,7 +459,7 @@ energy = "run.last.total_energy_j"
         let e = error(&GOOD.replace("[outputs]\n", "[outputs]\nseed = \"x\"\n"));
         assert!(e.contains("reserved column"), "{e}");
         let e = error(&GOOD.replace("runs = 4", "runs = 0"));
-        assert!(e.contains("key `runs`: must be ≥ 1"), "{e}");
+        assert!(e.contains("key `runs`: must be between 1 and 10000"), "{e}");
     }
 
     #[test]

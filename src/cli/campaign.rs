@@ -86,6 +86,10 @@ pub enum CampaignCommand {
         /// Table to write (CSV), e.g. the `--runs` of `ejecta train`.
         #[arg(long, value_name = "TABLE.csv")]
         out: PathBuf,
+        /// Prefix of every run id (default: none, ids are the run folder names `0000`, …):
+        /// keeps ids unique when tables of several campaigns are concatenated.
+        #[arg(long, default_value = "")]
+        id_prefix: String,
     },
 }
 
@@ -223,9 +227,13 @@ pub fn run(args: &CampaignArgs) -> Result<()> {
                 eprintln!("submitted job {id}");
             }
         }
-        CampaignCommand::Collect { dir, out } => {
+        CampaignCommand::Collect {
+            dir,
+            out,
+            id_prefix,
+        } => {
             let cd = CampaignDir::open(dir)?;
-            let t = collect::write_table(&cd, out)?;
+            let t = collect::write_table(&cd, id_prefix, out)?;
             eprintln!(
                 "wrote {}: {} rows ({} ok, {} failed, {} pending)",
                 out.display(),

@@ -30,8 +30,8 @@ impl Conserved {
             let v = p.velocity_ms[i];
             let x = p.position_m[i];
             c.mass_kg += m;
-            for a in 0..3 {
-                c.momentum_kgms[a] += m * v[a];
+            for (pa, va) in c.momentum_kgms.iter_mut().zip(v) {
+                *pa += m * va;
             }
             c.angular_momentum_kgm2s[0] += m * (x[1] * v[2] - x[2] * v[1]);
             c.angular_momentum_kgm2s[1] += m * (x[2] * v[0] - x[0] * v[2]);

@@ -134,6 +134,7 @@ pub fn evaluate(
                 rho: density[i],
                 c: sound[i],
                 p_over_rho2: pressure[i] / (density[i] * density[i]),
+                m_over_rho: m[i] / density[i],
                 alpha: visc.alpha,
                 beta: visc.beta,
                 balsara: balsara.as_ref().map_or(1.0, |f| f[i]),
@@ -188,7 +189,7 @@ pub fn evaluate(
                 a[2] += f[2];
                 e += energy(pj.m, pi_.p_over_rho2, pi_ij, vij, gw);
                 if continuity_on {
-                    d += continuity(pj.m, pj.rho, vij, gw);
+                    d += continuity(pj.m_over_rho, vij, gw);
                 }
             }
             *acc = a;
@@ -218,6 +219,7 @@ struct Packed {
     rho: f64,
     c: f64,
     p_over_rho2: f64,
+    m_over_rho: f64,
     alpha: f64,
     beta: f64,
     /// Balsara factor (1 when the switch is off).

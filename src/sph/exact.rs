@@ -41,7 +41,7 @@ pub struct RiemannSolution {
 impl RiemannSolution {
     /// Solves for p*, u* by Newton iteration on the pressure function.
     pub fn solve(left: GasState, right: GasState, gamma: f64) -> Result<Self, RiemannError> {
-        if !(gamma > 1.0) {
+        if gamma.is_nan() || gamma <= 1.0 {
             return Err(RiemannError::Invalid("gamma must be > 1"));
         }
         for s in [left, right] {

@@ -83,8 +83,8 @@ pub fn viscosity_pi(alpha: f64, beta: f64, c_bar: f64, rho_bar: f64, mu_ij: f64)
 /// free surface and can never turn negative (the plain Σ m_j v_ij·∇W form drives the outermost
 /// particles of an expanding gas to ρ ≤ 0 and collapses the time step).
 #[inline]
-pub fn continuity(m_j: f64, rho_j: f64, v_ij: [f64; 3], grad_w: [f64; 3]) -> f64 {
-    m_j / rho_j * dot(v_ij, grad_w)
+pub fn continuity(m_over_rho_j: f64, v_ij: [f64; 3], grad_w: [f64; 3]) -> f64 {
+    m_over_rho_j * dot(v_ij, grad_w)
 }
 
 /// Momentum pair term: contribution −m_j (P_i/ρ_i² + P_j/ρ_j² + Π_ij) ∇_iW_ij to dv_i/dt.

@@ -78,8 +78,14 @@ impl Kernel {
     /// Radial derivative ∂W/∂r (≤ 0); the gradient is `dw_dr · x/r`.
     #[inline]
     pub fn dw_dr(&self, r: f64, h: f64) -> f64 {
-        let q = r / h;
-        self.sigma / (self.h_pow_d(h) * h) * self.df(q)
+        // One division: the pair loop calls this for every neighbour.
+        let inv_h = 1.0 / h;
+        let inv_hd1 = match self.dimension {
+            1 => inv_h * inv_h,
+            2 => inv_h * inv_h * inv_h,
+            _ => (inv_h * inv_h) * (inv_h * inv_h),
+        };
+        self.sigma * inv_hd1 * self.df(r * inv_h)
     }
 
     /// Shape function f(q), support q < 2.

@@ -187,10 +187,36 @@ pub fn find_neighbours(
                 let (z0, z1) = range(2);
                 let (y0, y1) = range(1);
                 let (x0, x1) = range(0);
+                // Skip rows of cells that lie wholly outside the 2h_i sphere and clip each row
+                // to the sphere's chord (the margin keeps round-off from dropping a pair).
+                let reach2 = if std::env::var_os("NOPRUNE").is_some() { f64::INFINITY } else { reach * reach * (1.0 + 1e-12) };
+                let gap = |a: usize, c: usize| -> f64 {
+                    if a >= dim {
+                        return 0.0;
+                    }
+                    let c0 = lo[a] + c as f64 * cell;
+                    (c0 - xi[a]).max(xi[a] - (c0 + cell)).max(0.0)
+                };
                 for cz in z0..=z1 {
+                    let gz = gap(2, cz);
+                    let gz2 = gz * gz;
+                    if gz2 >= reach2 {
+                        continue;
+                    }
                     for cy in y0..=y1 {
+                        let gy = gap(1, cy);
+                        let gyz2 = gz2 + gy * gy;
+                        if gyz2 >= reach2 {
+                            continue;
+                        }
+                        let w = if reach2.is_infinite() { 1e300 } else { (reach2 - gyz2).sqrt() };
+                        let xa = ((((xi[0] - w - lo[0]) * inv).floor().max(0.0)) as usize).max(x0);
+                        let xb = (((xi[0] + w - lo[0]) * inv).max(0.0) as usize).min(x1);
+                        if xa > xb {
+                            continue;
+                        }
                         let row = (cz * dims[1] + cy) * dims[0];
-                        let (a, b) = (start[row + x0], start[row + x1 + 1]);
+                        let (a, b) = (start[row + xa], start[row + xb + 1]);
                         for (q, &j) in packed[a..b].iter().zip(&sorted[a..b]) {
                             let dx = xi[0] - q[0];
                             let dy = xi[1] - q[1];

@@ -40,7 +40,10 @@ fn reads_a_good_table() {
 
 #[test]
 fn comment_lines_are_skipped() {
-    let csv = format!("# provenance: made by a test\n{}# a comment between rows\n", good_csv(10));
+    let csv = format!(
+        "# provenance: made by a test\n{}# a comment between rows\n",
+        good_csv(10)
+    );
     let t = read(&csv, &spec(&["a", "b"], &["y", "z"])).unwrap();
     assert_eq!(t.n_used(), 10);
     assert_eq!(t.ids()[0], "run0");

@@ -109,26 +109,25 @@ impl Region {
     /// Lattice points of spacing `dx` in the first `dim` coordinates (the others stay 0), in
     /// x-fastest order.
     fn points(&self, dim: usize, dx: f64) -> Vec<[f64; 3]> {
-        let (lo, count, center_inside): ([f64; 3], [i64; 3], Option<([f64; 3], [f64; 3])>) =
-            match self {
-                Region::Box { min_m, max_m } => {
-                    let mut lo = [0.0; 3];
-                    let mut n = [1i64; 3];
-                    for a in 0..dim {
-                        lo[a] = min_m[a] + 0.5 * dx;
-                        n[a] = ((max_m[a] - min_m[a]) / dx + 1e-9).floor() as i64;
-                    }
-                    (lo, n, None)
+        let (lo, count, center_inside): LatticeFrame = match self {
+            Region::Box { min_m, max_m } => {
+                let mut lo = [0.0; 3];
+                let mut n = [1i64; 3];
+                for a in 0..dim {
+                    lo[a] = min_m[a] + 0.5 * dx;
+                    n[a] = ((max_m[a] - min_m[a]) / dx + 1e-9).floor() as i64;
                 }
-                Region::Sphere { center_m, radius_m } => {
-                    let axes = [*radius_m; 3];
-                    Self::centred(dim, dx, center_m, &axes)
-                }
-                Region::Ellipsoid {
-                    center_m,
-                    semi_axes_m,
-                } => Self::centred(dim, dx, center_m, semi_axes_m),
-            };
+                (lo, n, None)
+            }
+            Region::Sphere { center_m, radius_m } => {
+                let axes = [*radius_m; 3];
+                Self::centred(dim, dx, center_m, &axes)
+            }
+            Region::Ellipsoid {
+                center_m,
+                semi_axes_m,
+            } => Self::centred(dim, dx, center_m, semi_axes_m),
+        };
         let mut out = Vec::new();
         for k in 0..count[2] {
             for j in 0..count[1] {
@@ -151,13 +150,7 @@ impl Region {
         out
     }
 
-    #[allow(clippy::type_complexity)]
-    fn centred(
-        dim: usize,
-        dx: f64,
-        c: &[f64; 3],
-        axes: &[f64; 3],
-    ) -> ([f64; 3], [i64; 3], Option<([f64; 3], [f64; 3])>) {
+    fn centred(dim: usize, dx: f64, c: &[f64; 3], axes: &[f64; 3]) -> LatticeFrame {
         let mut lo = [0.0; 3];
         let mut n = [1i64; 3];
         for a in 0..dim {
@@ -168,6 +161,9 @@ impl Region {
         (lo, n, Some((*c, *axes)))
     }
 }
+
+/// First lattice point, points per axis, and (centre, semi-axes) of an ellipsoidal cut.
+type LatticeFrame = ([f64; 3], [i64; 3], Option<([f64; 3], [f64; 3])>);
 
 fn volume_element(dx: f64, dim: usize) -> f64 {
     dx.powi(dim as i32)
