@@ -6,9 +6,10 @@
 
 use std::time::Instant;
 
+use ejecta::invert::forward::GpForward;
 use inference::{
-    EnsembleSampler, ForwardModel, Init, LogDensity, LogPosterior, Observation, Parameter,
-    ParameterSpace, Predicted, Prior, SamplerConfig,
+    EnsembleSampler, Init, LogDensity, LogPosterior, Observation, Parameter, ParameterSpace, Prior,
+    SamplerConfig,
 };
 use surrogates::{
     InputTransform, OutputTransform, Surrogate, TableSpec, TrainOptions, TrainingTable,
@@ -77,33 +78,6 @@ fn table(n: usize) -> TrainingTable {
         ],
     };
     TrainingTable::from_csv_reader(csv.as_bytes(), &spec).expect("valid table")
-}
-
-struct Gp(Surrogate);
-
-impl ForwardModel for Gp {
-    fn quantity_names(&self) -> Vec<String> {
-        self.0.output_names().to_vec()
-    }
-    fn predict(
-        &self,
-        params: &[f64],
-        out: &mut [Predicted],
-    ) -> Result<(), inference::ForwardError> {
-        let p = self
-            .0
-            .predict(params)
-            .map_err(|e| inference::ForwardError::Failed {
-                message: e.to_string(),
-            })?;
-        for (o, q) in out.iter_mut().zip(p) {
-            *o = Predicted {
-                mean: q.mean,
-                variance: q.variance,
-            };
-        }
-        Ok(())
-    }
 }
 
 fn main() {
@@ -191,7 +165,7 @@ fn main() {
                 model_sigma: 0.0,
             },
         ];
-        let post = LogPosterior::new(space.clone(), obs, Gp(gp)).expect("posterior");
+        let post = LogPosterior::new(space.clone(), obs, GpForward(gp)).expect("posterior");
         let mut blobs = vec![0.0; 3];
         let start = Instant::now();
         for i in 0..reps {

@@ -12,3 +12,4 @@ pub mod plot;
 pub mod provenance;
 pub mod sph;
 pub mod target;
+pub mod toml_span;

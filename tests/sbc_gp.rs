@@ -2,35 +2,16 @@
 //! a stated 2-D function, data simulated from the true function, and the truth's coverage by the
 //! posterior intervals checked against binomial bounds.
 
+use ejecta::invert::forward::GpForward;
 use inference::{
-    EnsembleSampler, ForwardError, ForwardModel, Init, Likelihood, LogPosterior, Observation,
-    Parameter, ParameterSpace, Predicted, Prior, SamplerConfig,
+    EnsembleSampler, Init, Likelihood, LogPosterior, Observation, Parameter, ParameterSpace, Prior,
+    SamplerConfig,
 };
 use surrogates::{Surrogate, TableSpec, TrainOptions, TrainingTable};
 
 /// The "simulator": y1 = θ1 + 0.5 θ2², y2 = θ2 − 0.3 θ1 on the unit square.
 fn simulator(t: &[f64]) -> [f64; 2] {
     [t[0] + 0.5 * t[1] * t[1], t[1] - 0.3 * t[0]]
-}
-
-struct Gp(Surrogate);
-
-impl ForwardModel for Gp {
-    fn quantity_names(&self) -> Vec<String> {
-        self.0.output_names().to_vec()
-    }
-    fn predict(&self, params: &[f64], out: &mut [Predicted]) -> Result<(), ForwardError> {
-        let p = self.0.predict(params).map_err(|e| ForwardError::Failed {
-            message: e.to_string(),
-        })?;
-        for (o, q) in out.iter_mut().zip(p) {
-            *o = Predicted {
-                mean: q.mean,
-                variance: q.variance,
-            };
-        }
-        Ok(())
-    }
 }
 
 /// SplitMix64 uniforms, so the datasets are reproducible.
@@ -72,7 +53,7 @@ fn truth_coverage_is_calibrated_with_a_trained_gp() {
         ..TrainOptions::default()
     };
     let (gp, _) = Surrogate::train(&table, &opts).unwrap();
-    let model = Gp(gp);
+    let model = GpForward(gp);
 
     let sigma = 0.005;
     let n_sets = 60;

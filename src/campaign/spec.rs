@@ -164,11 +164,7 @@ struct Locator<'a> {
 
 impl Locator<'_> {
     fn line(&self, offset: usize) -> usize {
-        self.text[..offset.min(self.text.len())]
-            .bytes()
-            .filter(|&b| b == b'\n')
-            .count()
-            + 1
+        crate::toml_span::line_of(self.text, offset)
     }
 
     fn err(&self, offset: usize, key: &str, message: impl Into<String>) -> CampaignError {

@@ -11,14 +11,14 @@ use inference::plot::corner::{CornerOptions, Series, corner_plot};
 use inference::plot::trace::{TraceOptions, trace_plot};
 use inference::summary::{QuantitySummary, format_summary, summarise_chain};
 use inference::{
-    EnsembleSampler, Init, Likelihood, LogPosterior, Observation, Parameter, ParameterSpace, Prior,
+    EnsembleSampler, Init, LogPosterior, Observation, Parameter, ParameterSpace, Prior,
     SamplerConfig,
 };
 use serde::Serialize;
 use surrogates::Surrogate;
 
 use crate::invert::forward::SurrogateForward;
-use crate::invert::obsfile::{LikelihoodKind, ObsFile, PriorKind};
+use crate::invert::obsfile::ObsFile;
 use crate::provenance;
 
 /// Arguments of `ejecta invert`.
@@ -296,24 +296,13 @@ fn parameter_space(obs: &ObsFile, surrogate: &Surrogate) -> Result<(ParameterSpa
                 obs.path.display()
             );
         };
-        params.push(Parameter::new(name.clone(), to_prior(prior)?)?);
+        params.push(Parameter::new(name.clone(), prior.clone())?);
     }
     for (name, prior) in &obs.nuisance {
-        params.push(Parameter::new(name.clone(), to_prior(prior)?)?);
+        params.push(Parameter::new(name.clone(), prior.clone())?);
     }
     let names = params.iter().map(|p| p.name.clone()).collect();
     Ok((ParameterSpace::new(params)?, names))
-}
-
-fn to_prior(p: &PriorKind) -> Result<Prior> {
-    Ok(match *p {
-        PriorKind::Uniform { min, max } => Prior::uniform(min, max)?,
-        PriorKind::LogUniform { min, max } => Prior::log_uniform(min, max)?,
-        PriorKind::Normal { mean, sd } => Prior::normal(mean, sd)?,
-        PriorKind::TruncatedNormal { mean, sd, min, max } => {
-            Prior::truncated_normal(mean, sd, min, max)?
-        }
-    })
 }
 
 fn observations(obs: &ObsFile, forward: &SurrogateForward) -> Result<Vec<Observation>> {
@@ -330,31 +319,10 @@ fn observations(obs: &ObsFile, forward: &SurrogateForward) -> Result<Vec<Observa
                     i + 1
                 );
             };
-            let likelihood = match o.likelihood {
-                LikelihoodKind::Gaussian { value, sigma } => Likelihood::Gaussian { value, sigma },
-                LikelihoodKind::AsymmetricGaussian {
-                    value,
-                    sigma_lower,
-                    sigma_upper,
-                } => Likelihood::AsymmetricGaussian {
-                    value,
-                    sigma_lower,
-                    sigma_upper,
-                },
-                LikelihoodKind::LowerBound { value, sigma } => {
-                    Likelihood::LowerBound { value, sigma }
-                }
-                LikelihoodKind::UpperBound { value, sigma } => {
-                    Likelihood::UpperBound { value, sigma }
-                }
-                LikelihoodKind::Interval { min, max, sigma } => {
-                    Likelihood::Interval { min, max, sigma }
-                }
-            };
             Ok(Observation {
                 name: o.name.clone(),
                 quantity_index,
-                likelihood,
+                likelihood: o.likelihood.clone(),
                 model_sigma: o.model_sigma,
             })
         })

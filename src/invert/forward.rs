@@ -30,10 +30,45 @@ enum BulkSource {
     },
 }
 
+/// A surrogate alone as a forward model: parameters = its inputs, quantities = its outputs, each with
+/// the GP's predictive variance as the emulator variance.
+pub struct GpForward(pub Surrogate);
+
+impl GpForward {
+    fn fill(&self, x: &[f64], out: &mut [Predicted]) -> Result<(), ForwardError> {
+        let preds = self.0.predict(x).map_err(|e| ForwardError::Failed {
+            message: e.to_string(),
+        })?;
+        for (o, p) in out.iter_mut().zip(&preds) {
+            *o = Predicted {
+                mean: p.mean,
+                variance: p.variance,
+            };
+        }
+        Ok(())
+    }
+}
+
+impl ForwardModel for GpForward {
+    fn quantity_names(&self) -> Vec<String> {
+        self.0.output_names().to_vec()
+    }
+
+    fn predict(&self, params: &[f64], out: &mut [Predicted]) -> Result<(), ForwardError> {
+        if out.len() != self.0.output_names().len() {
+            return Err(ForwardError::OutputLength {
+                expected: self.0.output_names().len(),
+                got: out.len(),
+            });
+        }
+        self.fill(params, out)
+    }
+}
+
 /// Parameters = surrogate inputs then nuisance parameters; quantities = surrogate outputs then the
 /// derived quantities that the file's tables make available.
 pub struct SurrogateForward {
-    surrogate: Surrogate,
+    gp: GpForward,
     n_inputs: usize,
     n_params: usize,
     names: Vec<String>,
@@ -100,7 +135,7 @@ impl SurrogateForward {
             _ => None,
         };
         Ok(SurrogateForward {
-            surrogate,
+            gp: GpForward(surrogate),
             n_inputs,
             n_params: param_names.len(),
             names,
@@ -112,7 +147,7 @@ impl SurrogateForward {
 
     /// The wrapped surrogate.
     pub fn surrogate(&self) -> &Surrogate {
-        &self.surrogate
+        &self.gp.0
     }
 
     /// Why `quantity` is unavailable, for an error message, or `None` if it is available.
@@ -151,19 +186,8 @@ impl ForwardModel for SurrogateForward {
                 got: out.len(),
             });
         }
-        let preds = self
-            .surrogate
-            .predict(&params[..self.n_inputs])
-            .map_err(|e| ForwardError::Failed {
-                message: e.to_string(),
-            })?;
-        let n_out = preds.len();
-        for (o, p) in out.iter_mut().zip(&preds) {
-            *o = Predicted {
-                mean: p.mean,
-                variance: p.variance,
-            };
-        }
+        let n_out = self.gp.0.output_names().len();
+        self.gp.fill(&params[..self.n_inputs], &mut out[..n_out])?;
         let mut k = n_out;
         let bulk = match self.bulk {
             Some(BulkSource::Output(i)) => Some(out[i]),

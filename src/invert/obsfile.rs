@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+use inference::{Likelihood, Prior};
 use serde::Deserialize;
 use toml::Spanned;
 
@@ -58,43 +59,6 @@ pub struct PriorSpec {
     pub sd: Option<Spanned<f64>>,
     /// Where the prior comes from.
     pub source: Option<String>,
-}
-
-/// A validated prior.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum PriorKind {
-    /// Uniform on [min, max].
-    Uniform {
-        /// Lower bound.
-        min: f64,
-        /// Upper bound.
-        max: f64,
-    },
-    /// Uniform in ln x on [min, max], min > 0.
-    LogUniform {
-        /// Lower bound.
-        min: f64,
-        /// Upper bound.
-        max: f64,
-    },
-    /// Normal.
-    Normal {
-        /// Mean.
-        mean: f64,
-        /// Standard deviation.
-        sd: f64,
-    },
-    /// Normal truncated to [min, max].
-    TruncatedNormal {
-        /// Mean of the parent normal.
-        mean: f64,
-        /// Standard deviation of the parent normal.
-        sd: f64,
-        /// Lower bound.
-        min: f64,
-        /// Upper bound.
-        max: f64,
-    },
 }
 
 /// The `[surrogate]` table.
@@ -191,50 +155,6 @@ fn yes() -> bool {
     true
 }
 
-/// A validated likelihood.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum LikelihoodKind {
-    /// N(value, sigma).
-    Gaussian {
-        /// Observed value.
-        value: f64,
-        /// 1σ.
-        sigma: f64,
-    },
-    /// Two half-normals joined at the value.
-    AsymmetricGaussian {
-        /// Observed value.
-        value: f64,
-        /// 1σ below.
-        sigma_lower: f64,
-        /// 1σ above.
-        sigma_upper: f64,
-    },
-    /// Soft lower bound: Φ((pred − value)/σ).
-    LowerBound {
-        /// The bound.
-        value: f64,
-        /// Softness.
-        sigma: f64,
-    },
-    /// Soft upper bound: Φ((value − pred)/σ).
-    UpperBound {
-        /// The bound.
-        value: f64,
-        /// Softness.
-        sigma: f64,
-    },
-    /// Uniform on [min, max] with soft edges of width sigma (0 = hard).
-    Interval {
-        /// Lower edge.
-        min: f64,
-        /// Upper edge.
-        max: f64,
-        /// Softness of the edges.
-        sigma: f64,
-    },
-}
-
 /// A validated observation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Observation {
@@ -243,7 +163,7 @@ pub struct Observation {
     /// The quantity it constrains.
     pub quantity: String,
     /// Its likelihood.
-    pub likelihood: LikelihoodKind,
+    pub likelihood: Likelihood,
     /// Model-error σ (0 when absent).
     pub model_sigma: f64,
     /// Citation.
@@ -277,9 +197,9 @@ pub struct ObsFile {
     /// Surrogate path resolved against the file's folder.
     pub surrogate_path: PathBuf,
     /// Priors of the surrogate inputs, by name, with the line they were declared on.
-    pub parameters: Vec<(String, PriorKind, usize)>,
+    pub parameters: Vec<(String, Prior, usize)>,
     /// Priors of nuisance parameters.
-    pub nuisance: Vec<(String, PriorKind)>,
+    pub nuisance: Vec<(String, Prior)>,
     /// Momentum-balance constants, if given.
     pub impact: Option<ImpactSpec>,
     /// Bulk-density derivation, if given.
@@ -296,11 +216,7 @@ struct Locator<'a> {
 
 impl Locator<'_> {
     fn line(&self, offset: usize) -> usize {
-        self.text[..offset.min(self.text.len())]
-            .bytes()
-            .filter(|&b| b == b'\n')
-            .count()
-            + 1
+        crate::toml_span::line_of(self.text, offset)
     }
     fn invalid<T>(
         &self,
@@ -457,7 +373,7 @@ impl ObsFile {
     }
 }
 
-fn validate_prior(loc: &Locator, key: &str, s: &PriorSpec) -> Result<PriorKind, ObsFileError> {
+fn validate_prior(loc: &Locator, key: &str, s: &PriorSpec) -> Result<Prior, ObsFileError> {
     let at = s.prior.span().start;
     let kind = s.prior.get_ref().as_str();
     let bounds = |loc: &Locator| -> Result<(f64, f64), ObsFileError> {
@@ -478,7 +394,7 @@ fn validate_prior(loc: &Locator, key: &str, s: &PriorSpec) -> Result<PriorKind, 
             loc.unused(&s.mean, &format!("{key}.mean"), kind)?;
             loc.unused(&s.sd, &format!("{key}.sd"), kind)?;
             let (min, max) = bounds(loc)?;
-            PriorKind::Uniform { min, max }
+            Prior::Uniform { min, max }
         }
         "log-uniform" => {
             loc.unused(&s.mean, &format!("{key}.mean"), kind)?;
@@ -492,20 +408,20 @@ fn validate_prior(loc: &Locator, key: &str, s: &PriorSpec) -> Result<PriorKind, 
                     format!("log-uniform needs min > 0, got {min}"),
                 );
             }
-            PriorKind::LogUniform { min, max }
+            Prior::LogUniform { min, max }
         }
         "normal" => {
             loc.unused(&s.min, &format!("{key}.min"), kind)?;
             loc.unused(&s.max, &format!("{key}.max"), kind)?;
             let mean = loc.need(&s.mean, at, &format!("{key}.mean"), kind)?;
             let sd = loc.positive(&s.sd, at, &format!("{key}.sd"), kind)?;
-            PriorKind::Normal { mean, sd }
+            Prior::Normal { mean, sd }
         }
         "truncated-normal" => {
             let mean = loc.need(&s.mean, at, &format!("{key}.mean"), kind)?;
             let sd = loc.positive(&s.sd, at, &format!("{key}.sd"), kind)?;
             let (min, max) = bounds(loc)?;
-            PriorKind::TruncatedNormal { mean, sd, min, max }
+            Prior::TruncatedNormal { mean, sd, min, max }
         }
         other => {
             return loc.invalid(
@@ -539,16 +455,16 @@ fn validate_observation(
             let value = loc.need(&s.value, at, &k("value"), kind)?;
             let sigma = loc.positive(&s.sigma, at, &k("sigma"), kind)?;
             match kind {
-                "gaussian" => LikelihoodKind::Gaussian { value, sigma },
-                "lower-bound" => LikelihoodKind::LowerBound { value, sigma },
-                _ => LikelihoodKind::UpperBound { value, sigma },
+                "gaussian" => Likelihood::Gaussian { value, sigma },
+                "lower-bound" => Likelihood::LowerBound { value, sigma },
+                _ => Likelihood::UpperBound { value, sigma },
             }
         }
         "asymmetric-gaussian" => {
             for (v, f) in [(&s.sigma, "sigma"), (&s.min, "min"), (&s.max, "max")] {
                 loc.unused(v, &k(f), kind)?;
             }
-            LikelihoodKind::AsymmetricGaussian {
+            Likelihood::AsymmetricGaussian {
                 value: loc.need(&s.value, at, &k("value"), kind)?,
                 sigma_lower: loc.positive(&s.sigma_lower, at, &k("sigma_lower"), kind)?,
                 sigma_upper: loc.positive(&s.sigma_upper, at, &k("sigma_upper"), kind)?,
@@ -579,7 +495,7 @@ fn validate_observation(
                     );
                 }
             };
-            LikelihoodKind::Interval { min, max, sigma }
+            Likelihood::Interval { min, max, sigma }
         }
         other => {
             return loc.invalid(
@@ -647,7 +563,7 @@ sigma = 0.5
         assert_eq!(f.parameters.len(), 2);
         assert_eq!(
             f.parameters[1].1,
-            PriorKind::LogUniform {
+            Prior::LogUniform {
                 min: 0.1,
                 max: 500.0
             }
@@ -655,14 +571,14 @@ sigma = 0.5
         assert_eq!(f.parameter_line("a"), Some(6));
         assert_eq!(
             f.nuisance[0].1,
-            PriorKind::Normal {
+            Prior::Normal {
                 mean: 10.0,
                 sd: 1.0
             }
         );
         assert_eq!(
             f.observations[0].0.likelihood,
-            LikelihoodKind::Gaussian {
+            Likelihood::Gaussian {
                 value: 1.0,
                 sigma: 0.5
             }

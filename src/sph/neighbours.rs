@@ -187,36 +187,12 @@ pub fn find_neighbours(
                 let (z0, z1) = range(2);
                 let (y0, y1) = range(1);
                 let (x0, x1) = range(0);
-                // Skip rows of cells that lie wholly outside the 2h_i sphere and clip each row
-                // to the sphere's chord (the margin keeps round-off from dropping a pair).
-                let reach2 = if std::env::var_os("NOPRUNE").is_some() { f64::INFINITY } else { reach * reach * (1.0 + 1e-12) };
-                let gap = |a: usize, c: usize| -> f64 {
-                    if a >= dim {
-                        return 0.0;
-                    }
-                    let c0 = lo[a] + c as f64 * cell;
-                    (c0 - xi[a]).max(xi[a] - (c0 + cell)).max(0.0)
-                };
+                // (Skipping rows outside the 2h sphere and clipping rows to its chord was
+                // measured slower on a lattice: the per-row work outweighs the saved checks.)
                 for cz in z0..=z1 {
-                    let gz = gap(2, cz);
-                    let gz2 = gz * gz;
-                    if gz2 >= reach2 {
-                        continue;
-                    }
                     for cy in y0..=y1 {
-                        let gy = gap(1, cy);
-                        let gyz2 = gz2 + gy * gy;
-                        if gyz2 >= reach2 {
-                            continue;
-                        }
-                        let w = if reach2.is_infinite() { 1e300 } else { (reach2 - gyz2).sqrt() };
-                        let xa = ((((xi[0] - w - lo[0]) * inv).floor().max(0.0)) as usize).max(x0);
-                        let xb = (((xi[0] + w - lo[0]) * inv).max(0.0) as usize).min(x1);
-                        if xa > xb {
-                            continue;
-                        }
                         let row = (cz * dims[1] + cy) * dims[0];
-                        let (a, b) = (start[row + xa], start[row + xb + 1]);
+                        let (a, b) = (start[row + x0], start[row + x1 + 1]);
                         for (q, &j) in packed[a..b].iter().zip(&sorted[a..b]) {
                             let dx = xi[0] - q[0];
                             let dy = xi[1] - q[1];
@@ -244,28 +220,19 @@ pub fn find_neighbours(
 
     let mut reverse: Vec<(u32, u32)> = chunks.iter().flat_map(|c| c.2.iter().copied()).collect();
     reverse.sort_unstable();
+    // Offsets (sequential prefix sum over counts), then a parallel copy of each chunk into its
+    // own disjoint slice of the final index array.
     let mut offsets = Vec::with_capacity(n + 1);
     offsets.push(0usize);
-    let total = chunks.iter().map(|c| c.1.len()).sum::<usize>() + reverse.len();
-    let mut indices = Vec::with_capacity(total);
-    let mut rev = reverse.iter().peekable();
+    let mut rev_at = 0usize;
     let mut i = 0usize;
-    for (counts, idx, _) in &chunks {
-        let mut at = 0usize;
+    for (counts, _, _) in &chunks {
         for &c in counts {
-            let c = c as usize;
-            indices.extend_from_slice(&idx[at..at + c]);
-            at += c;
-            let mut extra = 0usize;
-            while let Some(&&(a, b)) = rev.peek() {
-                if a as usize != i {
-                    break;
-                }
-                indices.push(b);
-                extra += 1;
-                rev.next();
+            let first = rev_at;
+            while rev_at < reverse.len() && reverse[rev_at].0 as usize == i {
+                rev_at += 1;
             }
-            let count = c + extra;
+            let count = c as usize + (rev_at - first);
             if count > max_neighbours {
                 return Err(NeighbourError::Overflow {
                     particle: i,
@@ -273,10 +240,40 @@ pub fn find_neighbours(
                     max: max_neighbours,
                 });
             }
-            offsets.push(indices.len());
+            offsets.push(offsets[i] + count);
             i += 1;
         }
     }
+    let mut indices = vec![0u32; offsets[n]];
+    let mut slices = Vec::with_capacity(chunks.len());
+    let mut rest = &mut indices[..];
+    for k in 0..chunks.len() {
+        let first = k * CHUNK;
+        let last = (first + CHUNK).min(n);
+        let (head, tail) = rest.split_at_mut(offsets[last] - offsets[first]);
+        slices.push(head);
+        rest = tail;
+    }
+    slices
+        .into_par_iter()
+        .zip(&chunks)
+        .enumerate()
+        .for_each(|(k, (out, (counts, idx, _)))| {
+            let first = k * CHUNK;
+            let mut rev_at = reverse.partition_point(|r| (r.0 as usize) < first);
+            let (mut at, mut w) = (0usize, 0usize);
+            for (local, &c) in counts.iter().enumerate() {
+                let c = c as usize;
+                out[w..w + c].copy_from_slice(&idx[at..at + c]);
+                at += c;
+                w += c;
+                while rev_at < reverse.len() && reverse[rev_at].0 as usize == first + local {
+                    out[w] = reverse[rev_at].1;
+                    w += 1;
+                    rev_at += 1;
+                }
+            }
+        });
     Ok(NeighbourList { offsets, indices })
 }
 
