@@ -231,3 +231,21 @@ fn shipped_examples_parse_and_build() {
         );
     }
 }
+
+#[test]
+fn neighbour_overflow_at_start_is_reported_after_writing_the_initial_state() {
+    let tmp = tempfile::tempdir().unwrap();
+    let text = BLAST.replace(
+        "target_neighbours = 50",
+        "target_neighbours = 50\nmax_neighbours = 10",
+    );
+    let scenario = write_scenario(tmp.path(), &text);
+    let out = tmp.path().join("out");
+    let e = run(&scenario, &opts(&out, false)).unwrap_err().to_string();
+    assert!(
+        e.contains("max_neighbours = 10") && e.contains("particle 0"),
+        "{e}"
+    );
+    assert!(e.contains("00000.csv"), "{e}");
+    assert!(out.join("snapshots/00000.csv").exists());
+}

@@ -23,6 +23,7 @@ pub mod likelihood;
 pub mod params;
 pub mod plot;
 pub mod posterior;
+pub mod reparam;
 pub mod sampler;
 pub mod summary;
 
@@ -30,6 +31,7 @@ pub use forward::{ForwardError, ForwardModel, Predicted};
 pub use likelihood::{Likelihood, LikelihoodError, Observation, ln_normal_cdf};
 pub use params::{Parameter, ParameterSpace, Prior, PriorError};
 pub use posterior::{Evaluation, LogDensity, LogPosterior, PosteriorError};
+pub use reparam::LogCoordinates;
 pub use sampler::ensemble::{
     Chain, EnsembleSampler, FlatSamples, Init, Progress, SamplerConfig, SamplerError,
 };

@@ -11,8 +11,8 @@ use inference::plot::corner::{CornerOptions, Series, corner_plot};
 use inference::plot::trace::{TraceOptions, trace_plot};
 use inference::summary::{QuantitySummary, format_summary, summarise_chain};
 use inference::{
-    EnsembleSampler, Init, LogPosterior, Observation, Parameter, ParameterSpace, Prior,
-    SamplerConfig,
+    EnsembleSampler, Init, LogCoordinates, LogPosterior, Observation, Parameter, ParameterSpace,
+    Prior, SamplerConfig,
 };
 use serde::Serialize;
 use surrogates::Surrogate;
@@ -145,9 +145,15 @@ fn invert(args: &InvertArgs) -> Result<()> {
             bar.set_message(format!("acceptance {:.2}, τmax {tau}", p.acceptance));
         }
     };
-    let chain = sampler
-        .run(&posterior, &Init::Prior(space.clone()), Some(&mut on_step))
+    // Log-uniform parameters are sampled in ln x, where their prior is flat (see inference::reparam).
+    let target = LogCoordinates::new(&posterior, &space);
+    let walkers = target
+        .walkers_from_prior(&space, args.walkers, args.seed, config.max_init_tries)
+        .context("cannot place the walkers")?;
+    let mut chain = sampler
+        .run(&target, &Init::Walkers(walkers), Some(&mut on_step))
         .context("sampling failed")?;
+    target.into_physical(&mut chain);
     bar.finish_and_clear();
 
     let summaries = summarise_chain(&chain, &names);

@@ -14,6 +14,8 @@ use sha2::{Digest, Sha256};
 use super::conservation::Conserved;
 use super::integrator::{Limiter, Simulation, SolverError, TimeStepLimit};
 use super::io::{checkpoint, csv, material_names, push_number, vtu, write_atomic};
+use super::material_table::SphMaterial;
+use super::particles::Particles;
 use super::scenario::{Scenario, ScenarioError, SnapshotFormat};
 
 /// Command-line level options of a run.
@@ -150,12 +152,22 @@ struct Outputs {
 
 impl Outputs {
     fn snapshot(&self, sim: &Simulation, index: u64) -> Result<PathBuf, RunError> {
+        self.write_particles(&sim.particles, &sim.materials, sim.time_s, index)
+    }
+
+    fn write_particles(
+        &self,
+        particles: &Particles,
+        materials: &[SphMaterial],
+        time_s: f64,
+        index: u64,
+    ) -> Result<PathBuf, RunError> {
         let path = self
             .snapshots
             .join(format!("{index:05}.{}", self.format.extension()));
         let text = match self.format {
-            SnapshotFormat::Csv => csv::render(&sim.particles, &material_names(&sim.materials)),
-            SnapshotFormat::Vtu => vtu::render(&sim.particles, sim.time_s),
+            SnapshotFormat::Csv => csv::render(particles, &material_names(materials)),
+            SnapshotFormat::Vtu => vtu::render(particles, time_s),
         };
         write_atomic(&path, text.as_bytes()).map_err(io_err(&path))?;
         Ok(path)
@@ -278,12 +290,15 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
             (sim, ck.next_output)
         }
         None => {
-            let sim = Simulation::new(setup.particles, setup.materials, setup.solver).map_err(
-                |source| RunError::Solver {
-                    source,
-                    snapshot: PathBuf::from("(none: the initial state is invalid)"),
-                },
-            )?;
+            let initial = setup.particles.clone();
+            let materials = setup.materials.clone();
+            let sim = match Simulation::new(setup.particles, setup.materials, setup.solver) {
+                Ok(sim) => sim,
+                Err(source) => {
+                    let snapshot = out.write_particles(&initial, &materials, 0.0, 0)?;
+                    return Err(RunError::Solver { source, snapshot });
+                }
+            };
             write_atomic(&out.log, format!("{LOG_HEADER}\n").as_bytes())
                 .map_err(io_err(&out.log))?;
             out.append_log(&log_row(&sim, None))?;

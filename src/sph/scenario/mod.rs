@@ -561,4 +561,48 @@ right = { density_kgm3 = 0.125, internal_energy_jkg = 2.0 }
             "{e}"
         );
     }
+
+    #[test]
+    fn particle_file_paths_are_relative_to_the_scenario_and_blocks_concatenate() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(
+            dir.path().join("p.csv"),
+            "x,y,z,vx,vy,vz,mass,density,internal_energy\n5,0,0,0,0,0,0.001,1,1\n",
+        )
+        .unwrap();
+        let text = r#"
+[run]
+dimension = 3
+end_time_s = 1.0
+
+[materials.a]
+library = "ideal-gas"
+
+[materials.b]
+library = "basalt"
+
+[[initial]]
+type = "lattice"
+material = "b"
+region = { shape = "sphere", center_m = [0.0, 0.0, 0.0], radius_m = 0.1 }
+spacing_m = 0.1
+density_kgm3 = 2700.0
+internal_energy_jkg = 0.0
+
+[[initial]]
+type = "file"
+material = "a"
+path = "p.csv"
+"#;
+        let path = dir.path().join("s.toml");
+        std::fs::write(&path, text).unwrap();
+        let s = Scenario::load(&path).unwrap();
+        let setup = s.build(&path, dir.path()).unwrap();
+        // 7 lattice points (centre and ±x, ±y, ±z) plus the file's particle.
+        assert_eq!(setup.particles.len(), 8);
+        assert_eq!(setup.particles.material, vec![1, 1, 1, 1, 1, 1, 1, 0]);
+        assert_eq!(setup.particles.position_m[7], [5.0, 0.0, 0.0]);
+        assert_eq!(setup.materials[1].name, "b");
+        assert!((setup.particles.mass_kg[0] - 2.7).abs() < 1e-12);
+    }
 }
