@@ -109,7 +109,7 @@ fn crossing(rows: &[(f64, f64, f64, f64)], level: f64, lo: f64, hi: f64) -> f64 
 #[test]
 fn sod_matches_exact_riemann_solution() {
     let ex = exact();
-    let extra = "";
+    let extra = "density = \"summation\"";
     let l1: Vec<f64> = [200, 400]
         .iter()
         .map(|&n| l1_density(&run(n, extra), &ex))

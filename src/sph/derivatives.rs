@@ -187,7 +187,7 @@ pub fn evaluate(
                 a[0] += f[0];
                 a[1] += f[1];
                 a[2] += f[2];
-                e += if std::env::var_os("CONS").is_some() { pi_.p_over_rho2 * pi_.rho * pj.m_over_rho * dot(vij, gw) + 0.5 * pj.m * pi_ij * dot(vij, gw) } else { energy(pj.m, pi_.p_over_rho2, pi_ij, vij, gw) };
+                e += energy(pj.m, pi_.p_over_rho2, pi_ij, vij, gw);
                 if continuity_on {
                     d += continuity(pj.m_over_rho, vij, gw);
                 }
