@@ -58,7 +58,8 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
         .collect()
 }
 
-/// Writes `bytes` to `path` atomically: a temporary file in the same folder, then a rename.
+/// Writes `bytes` to `path` atomically: a temporary file in the same folder, then a rename. On
+/// failure the temporary file is removed.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     if let Some(dir) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
         fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
@@ -66,15 +67,40 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let mut tmp = path.as_os_str().to_owned();
     tmp.push(".tmp");
     let tmp = std::path::PathBuf::from(tmp);
-    {
+    let result = (|| -> Result<()> {
         let mut f =
             fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
         f.write_all(bytes)
             .and_then(|()| f.sync_all())
             .with_context(|| format!("cannot write {}", tmp.display()))?;
+        fs::rename(&tmp, path)
+            .with_context(|| format!("cannot move {} to {}", tmp.display(), path.display()))
+    })();
+    if result.is_err() {
+        let _ = fs::remove_file(&tmp);
     }
-    fs::rename(&tmp, path)
-        .with_context(|| format!("cannot move {} to {}", tmp.display(), path.display()))
+    result
+}
+
+/// Refuses an output path that is one of the inputs (or an existing directory), so a command never
+/// overwrites what it reads.
+pub fn ensure_distinct(output: &Path, inputs: &[&Path]) -> Result<()> {
+    if output.is_dir() {
+        anyhow::bail!("output {} is an existing directory", output.display());
+    }
+    let canon = |p: &Path| fs::canonicalize(p).ok();
+    if let Some(out) = canon(output) {
+        for input in inputs {
+            if canon(input).as_ref() == Some(&out) {
+                anyhow::bail!(
+                    "output {} is also an input ({}); choose another output path",
+                    output.display(),
+                    input.display()
+                );
+            }
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -87,6 +113,23 @@ mod tests {
         // 2022-09-26, the DART impact date: 19261 days after the epoch.
         assert_eq!(civil_from_days(19_261), (2022, 9, 26));
         assert_eq!(civil_from_days(11_016), (2000, 2, 29));
+    }
+
+    #[test]
+    fn outputs_must_differ_from_inputs() {
+        let dir = std::env::temp_dir().join(format!("ejecta-prov-{}", std::process::id()));
+        fs::create_dir_all(&dir).unwrap();
+        let a = dir.join("a.csv");
+        fs::write(&a, "x").unwrap();
+        assert!(ensure_distinct(&a, &[&a]).is_err());
+        assert!(ensure_distinct(&dir.join("./a.csv"), &[&a]).is_err());
+        assert!(ensure_distinct(&dir.join("b.csv"), &[&a]).is_ok());
+        assert!(ensure_distinct(&dir, &[&a]).is_err());
+        // A failed write leaves no temporary file behind.
+        fs::create_dir_all(dir.join("blocked")).unwrap();
+        assert!(write_atomic(&dir.join("blocked"), b"x").is_err());
+        assert!(!dir.join("blocked.tmp").exists());
+        fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

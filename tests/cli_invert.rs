@@ -214,6 +214,47 @@ fn invert_writes_outputs_identically_on_one_and_two_threads() {
         ],
     ));
     assert!(err.contains("no column `nope`"), "{err}");
+    for (args, want) in [
+        (
+            vec![
+                "--columns",
+                "delta_v_along_track_mps",
+                "--log",
+                "delta_v_along_track_mps",
+            ],
+            "values ≤ 0",
+        ),
+        (
+            vec!["--columns", "friction", "--truth", "friction=nan"],
+            "not a finite number",
+        ),
+        (vec!["--columns", "friction,friction"], "appears twice"),
+    ] {
+        let mut a = vec!["plot", "corner", "r1/posterior.csv", "--out", "c.png"];
+        a.extend(args);
+        let err = fails(&ejecta(d, &a));
+        assert!(err.contains(want), "{want}: {err}");
+    }
+    let err = fails(&ejecta(
+        d,
+        &[
+            "plot",
+            "corner",
+            "r1/posterior.csv",
+            "--out",
+            "r1/posterior.csv",
+        ],
+    ));
+    assert!(err.contains("is also an input"), "{err}");
+    for bad in [["--threads", "0"], ["--steps", "1"]] {
+        let mut a = vec!["invert", "--obs", "obs.toml", "--quiet", "--out", "r3"];
+        a.extend(bad);
+        fails(&ejecta(d, &a));
+    }
+    assert!(
+        !d.join("r3").exists(),
+        "a rejected invert created its output folder"
+    );
 }
 
 #[test]
@@ -275,6 +316,9 @@ fn bad_observation_files_name_file_line_and_key() {
             OBS.replace("path = \"model.json\"", "path = \"runs.csv\""),
             "cannot load surrogate".into(),
         ),
+        (OBS.replace("[nuisance.volume_m3]", "[nuisance.beta]\nprior = \"uniform\"\nmin = 1.0\nmax = 3.0\n\n[nuisance.volume_m3]"), "key `nuisance.beta`: the name is already".into()),
+        (OBS.replace("name = \"cone\"", "name = \"\""), "key `observations[2].name`: must not be empty".into()),
+        (OBS.replace("[bulk_density]\nboulder_porosity = 0.1\n", ""), "missing: the target mass".into()),
     ];
     for (i, (text, want)) in cases.iter().enumerate() {
         fs::write(d.join("obs.toml"), text).unwrap();

@@ -115,6 +115,40 @@ fn train_writes_model_loo_table_and_figure_and_predict_matches_library() {
         &["predict", "--model", "model.json", "--at", "cohesion_pa=10"],
     ));
     assert!(err.contains("missing input"), "{err}");
+    let err = fails(&ejecta(
+        d,
+        &[
+            "predict",
+            "--model",
+            "model.json",
+            "--points",
+            "points.csv",
+            "--out",
+            "points.csv",
+        ],
+    ));
+    assert!(err.contains("is also an input"), "{err}");
+    let err = fails(&ejecta(
+        d,
+        &["train", "--runs", "runs.csv", "--out", "runs.csv"],
+    ));
+    assert!(err.contains("is also an input"), "{err}");
+    let err = fails(&ejecta(
+        d,
+        &[
+            "train",
+            "--runs",
+            "runs.csv",
+            "--out",
+            "m2.json",
+            "--transform",
+            "beta=log",
+            "--transform",
+            "beta=identity",
+        ],
+    ));
+    assert!(err.contains("given twice"), "{err}");
+    assert!(!d.join("m2.json").exists());
 }
 
 #[test]

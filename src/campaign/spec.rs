@@ -242,6 +242,20 @@ impl Campaign {
             check_column(name).map_err(|m| loc.err(p.key.span().start, &at("key"), m))?;
             keypath::validate(p.key.get_ref())
                 .map_err(|m| loc.err(p.key.span().start, &at("key"), m))?;
+            if let Some((other, _)) = raw
+                .parameters
+                .iter()
+                .find(|(o, q)| *o != name && q.key.get_ref() == p.key.get_ref())
+            {
+                return Err(loc.err(
+                    p.key.span().start,
+                    &at("key"),
+                    format!(
+                        "`{}` is also the key of parameter `{other}`: each scenario key can be varied by one parameter only",
+                        p.key.get_ref()
+                    ),
+                ));
+            }
             let (min, max) = (*p.min.get_ref(), *p.max.get_ref());
             if !min.is_finite() {
                 return Err(loc.err(p.min.span().start, &at("min"), "must be finite"));
@@ -456,6 +470,11 @@ energy = "run.last.total_energy_j"
         assert!(e.contains("reserved column"), "{e}");
         let e = error(&GOOD.replace("runs = 4", "runs = 0"));
         assert!(e.contains("key `runs`: must be between 1 and 10000"), "{e}");
+        let e = error(&GOOD.replace(
+            "materials.gas.viscosity.alpha",
+            "initial[0].left.density_kgm3",
+        ));
+        assert!(e.contains("is also the key of parameter"), "{e}");
     }
 
     #[test]

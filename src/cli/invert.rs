@@ -87,14 +87,10 @@ struct Settings {
 
 /// Runs `ejecta invert`.
 pub fn run(args: &InvertArgs) -> Result<()> {
-    match args.threads {
-        Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .context("cannot start the thread pool")?
-            .install(|| invert(args)),
-        None => invert(args),
+    if args.steps < 2 {
+        bail!("--steps must be at least 2, got {}", args.steps);
     }
+    super::thread_pool(args.threads)?.install(|| invert(args))
 }
 
 fn invert(args: &InvertArgs) -> Result<()> {
@@ -192,7 +188,8 @@ fn invert(args: &InvertArgs) -> Result<()> {
     }
 
     let out = args.out.clone().unwrap_or_else(|| default_out(&args.obs));
-    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+    std::fs::create_dir_all(&out)
+        .with_context(|| format!("cannot create the output folder {}", out.display()))?;
     let header = format!(
         "# ejecta {} (commit {}), {}; obs {} sha256 {}; surrogate {} sha256 {}; seed {}; emulator variance {}",
         provenance::VERSION,
@@ -280,6 +277,18 @@ fn invert(args: &InvertArgs) -> Result<()> {
     Ok(())
 }
 
+/// Names a nuisance parameter may not take: derived quantities and the bookkeeping columns of
+/// `posterior.csv`.
+const RESERVED: [&str; 7] = [
+    crate::invert::forward::BULK_DENSITY,
+    crate::invert::forward::MASS,
+    crate::invert::forward::DELTA_V,
+    "step",
+    "walker",
+    "log_likelihood",
+    "log_posterior",
+];
+
 /// Surrogate inputs (in the surrogate's order) then nuisance parameters; every input needs a prior and
 /// every prior must belong to an input.
 fn parameter_space(obs: &ObsFile, surrogate: &Surrogate) -> Result<(ParameterSpace, Vec<String>)> {
@@ -302,10 +311,31 @@ fn parameter_space(obs: &ObsFile, surrogate: &Surrogate) -> Result<(ParameterSpa
                 obs.path.display()
             );
         };
-        params.push(Parameter::new(name.clone(), prior.clone())?);
+        let line = obs.parameter_line(name).unwrap_or(0);
+        params.push(
+            Parameter::new(name.clone(), prior.clone()).with_context(|| {
+                format!("{}:{line}: key `parameters.{name}`", obs.path.display())
+            })?,
+        );
     }
+    let taken: Vec<&str> = surrogate
+        .output_names()
+        .iter()
+        .map(String::as_str)
+        .chain(RESERVED)
+        .collect();
     for (name, prior) in &obs.nuisance {
-        params.push(Parameter::new(name.clone(), prior.clone())?);
+        if taken.contains(&name.as_str()) {
+            bail!(
+                "{}: key `nuisance.{name}`: the name is already a surrogate output, a derived quantity or a \
+                 column of posterior.csv; rename the parameter",
+                obs.path.display()
+            );
+        }
+        params.push(
+            Parameter::new(name.clone(), prior.clone())
+                .with_context(|| format!("{}: key `nuisance.{name}`", obs.path.display()))?,
+        );
     }
     let names = params.iter().map(|p| p.name.clone()).collect();
     Ok((ParameterSpace::new(params)?, names))

@@ -55,8 +55,79 @@ pub fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", error_chain(&e));
             ExitCode::FAILURE
         }
+    }
+}
+
+/// The error and its causes joined by ": ", skipping a cause whose text the message already holds
+/// (library errors often quote their source, which would otherwise be printed twice).
+fn error_chain(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if out.contains(&text) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&text);
+    }
+    out
+}
+
+/// Refuses a CSV header that names a column twice (which column would be meant is ambiguous).
+pub fn check_unique_columns<'a>(
+    path: &std::path::Path,
+    header: impl IntoIterator<Item = &'a str>,
+) -> anyhow::Result<()> {
+    let mut seen = std::collections::BTreeSet::new();
+    for h in header {
+        anyhow::ensure!(
+            seen.insert(h),
+            "{}: column `{h}` appears twice in the header",
+            path.display()
+        );
+    }
+    Ok(())
+}
+
+/// A rayon pool of `threads` workers (default: all cores), refusing counts no machine can use.
+pub fn thread_pool(threads: Option<usize>) -> anyhow::Result<rayon::ThreadPool> {
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = threads {
+        let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
+        let max = 16 * cores.max(16);
+        anyhow::ensure!(
+            (1..=max).contains(&n),
+            "--threads must be between 1 and {max} (this machine has {cores} cores), got {n}"
+        );
+        builder = builder.num_threads(n);
+    }
+    builder
+        .build()
+        .map_err(|e| anyhow::anyhow!("cannot start the worker threads: {e}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn repeated_causes_are_printed_once() {
+        let io = std::io::Error::new(std::io::ErrorKind::NotFound, "no such file");
+        let e = anyhow::Error::new(io).context("cannot read x.csv: no such file");
+        assert_eq!(error_chain(&e), "cannot read x.csv: no such file");
+        let e = anyhow::anyhow!("inner").context("outer");
+        assert_eq!(error_chain(&e), "outer: inner");
+    }
+
+    #[test]
+    fn thread_counts_are_bounded() {
+        assert!(thread_pool(Some(0)).is_err());
+        assert!(thread_pool(Some(1_000_000)).is_err());
+        assert_eq!(thread_pool(Some(2)).unwrap().current_num_threads(), 2);
     }
 }

@@ -64,6 +64,11 @@ pub fn run(args: &PlotArgs) -> Result<()> {
 const BOOKKEEPING: [&str; 4] = ["step", "walker", "log_likelihood", "log_posterior"];
 
 fn corner(args: &CornerArgs) -> Result<()> {
+    let mut inputs: Vec<&Path> = vec![&args.posterior];
+    if let Some(o) = &args.overlay {
+        inputs.push(o);
+    }
+    crate::provenance::ensure_distinct(&args.out, &inputs)?;
     let (header, data) = read_samples(&args.posterior)?;
     let names: Vec<String> = if args.columns.is_empty() {
         header
@@ -74,6 +79,7 @@ fn corner(args: &CornerArgs) -> Result<()> {
     } else {
         args.columns.clone()
     };
+    super::check_unique_columns(Path::new("--columns"), names.iter().map(String::as_str))?;
     let pick = |header: &[String], data: &[Vec<f64>], file: &Path| -> Result<Vec<Vec<f64>>> {
         names
             .iter()
@@ -108,6 +114,16 @@ fn corner(args: &CornerArgs) -> Result<()> {
                     .iter()
                     .position(|n| *n == k)
                     .with_context(|| format!("--truth: `{k}` is not a plotted column"))?;
+                if !x.is_finite() {
+                    bail!("--truth: `{k}` = {x} is not a finite number");
+                }
+                let (lo, hi) = range_of(&columns[j]);
+                if x < lo || x > hi {
+                    eprintln!(
+                        "warning: --truth {k} = {x} lies outside the samples' range [{lo}, {hi}]; \
+                         widen it with --range to see the marker"
+                    );
+                }
                 v[j] = Some(x);
             }
             Some(v)
@@ -133,14 +149,24 @@ fn corner(args: &CornerArgs) -> Result<()> {
     let log_scale: Vec<bool> = match &args.log {
         Some(list) => {
             for l in list {
-                if !names.contains(l) {
+                let Some(j) = names.iter().position(|n| n == l) else {
                     bail!("--log: `{l}` is not a plotted column");
+                };
+                if range_of(&columns[j]).0 <= 0.0 {
+                    bail!("--log: column `{l}` has values ≤ 0, which a log axis cannot show");
                 }
             }
             names.iter().map(|n| list.contains(n)).collect()
         }
         None => columns.iter().map(|c| spans_decades(c)).collect(),
     };
+    for ((name, &(lo, _)), &log) in names.iter().zip(&ranges).zip(&log_scale) {
+        if log && lo <= 0.0 {
+            bail!(
+                "--range {name}: the lower end must be > 0 on a log axis (use --log to choose the axes)"
+            );
+        }
+    }
     corner_plot(
         &args.out,
         &names,
@@ -169,12 +195,15 @@ fn corner(args: &CornerArgs) -> Result<()> {
 
 /// Positive samples whose range spans more than two decades read better on a log axis.
 fn spans_decades(c: &[f64]) -> bool {
-    let (lo, hi) = c
-        .iter()
+    let (lo, hi) = range_of(c);
+    lo > 0.0 && hi / lo > 100.0
+}
+
+fn range_of(c: &[f64]) -> (f64, f64) {
+    c.iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
             (a.min(v), b.max(v))
-        });
-    lo > 0.0 && hi / lo > 100.0
+        })
 }
 
 /// `a=1,b=2` pairs.
@@ -208,6 +237,7 @@ fn read_samples(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>)> {
         .iter()
         .map(String::from)
         .collect();
+    super::check_unique_columns(path, header.iter().map(String::as_str))?;
     let mut cols = vec![Vec::new(); header.len()];
     for (r, rec) in rdr.records().enumerate() {
         let rec =

@@ -19,7 +19,8 @@ pub struct PredictArgs {
     /// CSV with a header naming (at least) the model's input columns, one point per row.
     #[arg(long, value_name = "POINTS.csv", requires = "out")]
     pub points: Option<PathBuf>,
-    /// Output CSV: the input columns, then `<output>_mean` and `<output>_sd` for every output.
+    /// Output CSV: the input columns, then `<output>_mean` and `<output>_sd` for every output
+    /// (required with --points; with --at, the row goes to this file instead of stdout).
     #[arg(long, value_name = "PRED.csv")]
     pub out: Option<PathBuf>,
     /// One point as `name=value,…` (every model input); prints one CSV row with header to stdout.
@@ -32,13 +33,31 @@ pub fn run(args: &PredictArgs) -> Result<()> {
     let model = Surrogate::load(&args.model)
         .with_context(|| format!("cannot load surrogate {}", args.model.display()))?;
     let inputs = model.input_names().to_vec();
-    let (points, out) = match (&args.at, &args.points, &args.out) {
-        (Some(at), _, _) => (vec![parse_at(at, &inputs)?], None),
-        (None, Some(p), Some(o)) => (read_points(p, &inputs)?, Some(o)),
+    if let Some(o) = &args.out {
+        let mut ins: Vec<&std::path::Path> = vec![&args.model];
+        if let Some(p) = &args.points {
+            ins.push(p);
+        }
+        provenance::ensure_distinct(o, &ins)?;
+    }
+    let points = match (&args.at, &args.points, &args.out) {
+        (Some(at), _, _) => vec![parse_at(at, &inputs)?],
+        (None, Some(p), Some(_)) => read_points(p, &inputs)?,
         _ => bail!("give --points with --out, or --at"),
     };
+    let out = args.out.as_ref();
     warn_outside(&model, &points);
-    let preds = model.predict_batch(&points).context("prediction failed")?;
+    let preds = match model.predict_batch(&points) {
+        Ok(p) => p,
+        Err(e) => {
+            // Name the first point that fails (data rows counted from 1, as `train` does).
+            let row = points.iter().position(|x| model.predict(x).is_err());
+            match row {
+                Some(r) if args.points.is_some() => bail!("data row {}: {e}", r + 1),
+                _ => bail!("prediction failed: {e}"),
+            }
+        }
+    };
     let mut s = String::new();
     if let Some(o) = out {
         let _ = writeln!(
@@ -131,6 +150,7 @@ fn read_points(path: &std::path::Path, inputs: &[String]) -> Result<Vec<Vec<f64>
         .headers()
         .with_context(|| format!("{}: cannot read the header row", path.display()))?
         .clone();
+    super::check_unique_columns(path, header.iter())?;
     let cols = inputs
         .iter()
         .map(|n| {
@@ -146,8 +166,9 @@ fn read_points(path: &std::path::Path, inputs: &[String]) -> Result<Vec<Vec<f64>
         .collect::<Result<Vec<_>>>()?;
     let mut points = Vec::new();
     for (r, rec) in rdr.records().enumerate() {
-        let line = r + 2;
-        let rec = rec.with_context(|| format!("{}: row {line}: malformed CSV", path.display()))?;
+        let row = r + 1;
+        let rec =
+            rec.with_context(|| format!("{}: data row {row}: malformed CSV", path.display()))?;
         let x = cols
             .iter()
             .zip(inputs)
@@ -158,7 +179,7 @@ fn read_points(path: &std::path::Path, inputs: &[String]) -> Result<Vec<Vec<f64>
                     .filter(|v| v.is_finite())
                     .with_context(|| {
                         format!(
-                            "{}: row {line}, column `{n}`: `{raw}` is not a finite number",
+                            "{}: data row {row}, column `{n}`: `{raw}` is not a finite number",
                             path.display()
                         )
                     })

@@ -2,8 +2,6 @@
 
 use std::path::PathBuf;
 
-use anyhow::Context;
-
 use crate::sph::run::{RunOptions, run as run_scenario};
 use crate::sph::scenario::SnapshotFormat;
 
@@ -34,12 +32,7 @@ pub struct SimulateArgs {
 
 /// Runs `ejecta simulate`.
 pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
-    let mut builder = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = args.threads {
-        anyhow::ensure!(n >= 1, "--threads must be ≥ 1");
-        builder = builder.num_threads(n);
-    }
-    let pool = builder.build().context("cannot start the worker threads")?;
+    let pool = super::thread_pool(args.threads)?;
     let opts = RunOptions {
         out_dir: args.out.clone(),
         resume: args.resume,

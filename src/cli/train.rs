@@ -42,7 +42,8 @@ pub struct TrainArgs {
     /// Output columns, comma-separated; one GP is fitted per output.
     #[arg(long, value_delimiter = ',', default_value = DEFAULT_OUTPUTS)]
     pub outputs: Vec<String>,
-    /// Covariance kernel: `matern52` (ARD Matérn 5/2) or `se` (ARD squared exponential).
+    /// Covariance kernel: `matern52` (ARD Matérn 5/2) or `se` (ARD squared exponential; also
+    /// `squared_exponential`).
     #[arg(long, default_value = "matern52")]
     pub kernel: String,
     /// GP mean function: `constant` or `linear` (in the unit-cube inputs).
@@ -69,6 +70,11 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     let kernel: KernelKind = args.kernel.parse().map_err(anyhow::Error::msg)?;
     let mean: MeanKind = args.mean.parse().map_err(anyhow::Error::msg)?;
     let overrides = parse_transforms(&args.transforms, &args.inputs, &args.outputs)?;
+    let loo_csv = sibling(&args.out, "loo.csv");
+    let loo_png = sibling(&args.out, "loo.png");
+    for out in [&args.out, &loo_csv, &loo_png] {
+        provenance::ensure_distinct(out, &[&args.runs])?;
+    }
     let pick = |col: &str| -> Option<String> {
         overrides
             .iter()
@@ -137,14 +143,8 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     let (model, report) =
         Surrogate::train(&table, &opts).context("fitting the surrogate failed")?;
     let fit_s = started.elapsed().as_secs_f64();
-    model
-        .save(&args.out)
-        .with_context(|| format!("cannot write model {}", args.out.display()))?;
-
+    // The figure and the LOO table first, the model last: a failure leaves no model behind.
     let loo = model.loo();
-    let loo_csv = sibling(&args.out, "loo.csv");
-    let loo_png = sibling(&args.out, "loo.png");
-    provenance::write_atomic(&loo_csv, loo_table(&model, &loo).as_bytes())?;
     let panels: Vec<LooPanel> = loo
         .outputs
         .iter()
@@ -159,6 +159,10 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         })
         .collect();
     loo_figure(&loo_png, &panels)?;
+    provenance::write_atomic(&loo_csv, loo_table(&model, &loo).as_bytes())?;
+    model
+        .save(&args.out)
+        .with_context(|| format!("cannot write model {}", args.out.display()))?;
 
     println!(
         "fitted {} output(s) on {} runs × {} inputs in {:.2} s (kernel {}, mean {}, seed {})",
@@ -230,7 +234,8 @@ fn parse_transforms(
     inputs: &[String],
     outputs: &[String],
 ) -> Result<Vec<(String, String)>> {
-    raw.iter()
+    let pairs: Vec<(String, String)> = raw
+        .iter()
         .map(|s| {
             let (c, spec) = s
                 .split_once('=')
@@ -241,7 +246,13 @@ fn parse_transforms(
             }
             Ok((c.to_string(), spec.trim().to_string()))
         })
-        .collect()
+        .collect::<Result<_>>()?;
+    for (i, (c, _)) in pairs.iter().enumerate() {
+        if pairs[..i].iter().any(|(d, _)| d == c) {
+            bail!("--transform given twice for `{c}`");
+        }
+    }
+    Ok(pairs)
 }
 
 /// Unit of a column from its name's suffix (the project's naming convention), `1` when dimensionless.

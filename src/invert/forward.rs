@@ -75,6 +75,7 @@ pub struct SurrogateForward {
     bulk: Option<BulkSource>,
     volume: Option<usize>,
     momentum: Option<(MomentumBalance, usize)>,
+    has_impact: bool,
 }
 
 impl SurrogateForward {
@@ -142,6 +143,7 @@ impl SurrogateForward {
             bulk,
             volume,
             momentum,
+            has_impact: obs.impact.is_some(),
         })
     }
 
@@ -155,11 +157,30 @@ impl SurrogateForward {
         if self.names.iter().any(|n| n == quantity) {
             return None;
         }
+        let has = |q: &str| self.names.iter().any(|n| n == q);
         let hint = match quantity {
-            BULK_DENSITY => " (needs a [bulk_density] table, or a surrogate output of that name)",
-            MASS => " (needs the bulk density and a volume parameter, e.g. [nuisance.volume_m3])",
-            DELTA_V => " (needs an [impact] table, a `beta` surrogate output and the target mass)",
-            _ => "",
+            BULK_DENSITY => {
+                " (needs a [bulk_density] table, or a surrogate output of that name)".to_string()
+            }
+            MASS if !has(BULK_DENSITY) => {
+                " (needs the bulk density: a [bulk_density] table or a surrogate output)"
+                    .to_string()
+            }
+            MASS => " (needs a volume parameter, e.g. [nuisance.volume_m3])".to_string(),
+            DELTA_V => {
+                let mut missing = Vec::new();
+                if !self.has_impact {
+                    missing.push("an [impact] table");
+                }
+                if !has(BETA) {
+                    missing.push("a `beta` surrogate output");
+                }
+                if !has(MASS) {
+                    missing.push("the target mass (bulk density and a volume parameter)");
+                }
+                format!(" (missing: {})", missing.join(", "))
+            }
+            _ => String::new(),
         };
         Some(format!(
             "unknown quantity `{quantity}`{hint}; available: {}",

@@ -331,6 +331,13 @@ impl ObsFile {
         let mut names = std::collections::BTreeSet::new();
         for (i, spec) in raw.observations.iter().enumerate() {
             let key = format!("observations[{}]", i + 1);
+            if spec.name.trim().is_empty() {
+                return loc.invalid(
+                    spec.quantity.span().start,
+                    &format!("{key}.name"),
+                    "must not be empty",
+                );
+            }
             if !names.insert(spec.name.clone()) {
                 return loc.invalid(
                     spec.quantity.span().start,

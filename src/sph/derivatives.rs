@@ -7,11 +7,14 @@
 use rayon::prelude::*;
 
 use super::interactions::{
-    balsara_factor, continuity, dot, energy, kernel_gradient, momentum, mu, viscosity_pi,
+    balsara_factor, continuity, dot, energy, kernel_gradient, momentum, mu, stress_momentum,
+    viscosity_pi,
 };
 use super::kernel::Kernel;
-use super::material_table::SphMaterial;
+use super::material_table::{SolidMaterial, SphMaterial};
 use super::neighbours::{NeighbourError, NeighbourList, find_neighbours};
+use super::strength::hooke::{deviatoric_power_wkg, deviatoric_stress_rate, strain_rate};
+use super::strength::tensor::{IDENTITY, Tensor3, ZERO};
 
 /// How density is obtained.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -74,11 +77,39 @@ pub struct Derivatives {
     pub sound_speed_ms: Vec<f64>,
     /// Number of neighbour entries (ordered pair interactions) in this evaluation.
     pub pair_count: usize,
+    /// dS/dt (Pa/s), Hooke + Jaumann from the corrected velocity gradient; empty in a run
+    /// without strength, zero for fluid particles of a run with strength.
+    pub stress_rate: Vec<Tensor3>,
 }
 
-/// Evaluates all time derivatives at `state`.
+/// The strength inputs of one evaluation.
+#[derive(Clone, Copy, Debug)]
+pub struct StressView<'a> {
+    /// Trial deviatoric stress per particle (before the return), Pa.
+    pub deviatoric_stress_pa: &'a [Tensor3],
+    /// Strength per material index (`None`: fluid, S = 0).
+    pub solids: &'a [Option<SolidMaterial>],
+}
+
+/// Evaluates all time derivatives at `state` (hydrodynamics only: no material has strength).
 pub fn evaluate(
     state: &StateView<'_>,
+    materials: &[SphMaterial],
+    cfg: &RhsConfig,
+) -> Result<Derivatives, NeighbourError> {
+    evaluate_with_stress(state, None, materials, cfg)
+}
+
+/// Evaluates all time derivatives at `state`, with deviatoric stress when `stress` is given.
+///
+/// Order (physics.md §2): neighbours → EOS → tension limit of the strength model → return of
+/// the trial S onto the yield surface → pair loop with σ = −P·I + S, which also sums the
+/// velocity gradient and the correction matrix M → per particle: L, ∇v, dS/dt (Hooke +
+/// Jaumann) and the strain-rate work S:ε̇/ρ in du/dt. With `stress = None` the arithmetic is
+/// exactly the hydrodynamic one.
+pub fn evaluate_with_stress(
+    state: &StateView<'_>,
+    stress: Option<StressView<'_>>,
     materials: &[SphMaterial],
     cfg: &RhsConfig,
 ) -> Result<Derivatives, NeighbourError> {
@@ -106,13 +137,39 @@ pub fn evaluate(
             .collect(),
     };
 
-    let (pressure, sound): (Vec<f64>, Vec<f64>) = (0..n)
+    let (mut pressure, sound): (Vec<f64>, Vec<f64>) = (0..n)
         .into_par_iter()
         .map(|i| {
             materials[state.material[i] as usize]
                 .pressure_sound_speed(density[i], state.internal_energy_jkg[i])
         })
         .unzip();
+
+    // Strength: P after the model's tension treatment, S returned onto the yield surface.
+    let returned: Option<Vec<Tensor3>> = stress.map(|sv| {
+        pressure
+            .par_iter_mut()
+            .enumerate()
+            .map(|(i, p)| match &sv.solids[state.material[i] as usize] {
+                Some(solid) => {
+                    let (pr, s) =
+                        limit_and_return(solid, *p, &sv.deviatoric_stress_pa[i], density[i]);
+                    *p = pr;
+                    s
+                }
+                None => ZERO,
+            })
+            .collect()
+    });
+    let s_over_rho2: Option<Vec<Tensor3>> = returned.as_ref().map(|s| {
+        s.par_iter()
+            .zip(&density)
+            .map(|(s, &rho)| {
+                let w = 1.0 / (rho * rho);
+                std::array::from_fn(|a| std::array::from_fn(|b| s[a][b] * w))
+            })
+            .collect()
+    });
 
     let balsara = if materials.iter().any(|mt| mt.viscosity.balsara) {
         Some(balsara_factors(state, &density, &sound, materials, &nl, &k))
@@ -148,55 +205,119 @@ pub fn evaluate(
     let mut energy_rate = vec![0.0; n];
     let mut max_mu = vec![0.0; n];
     let continuity_on = cfg.density_mode == DensityMode::Continuity;
-    (
-        &mut acceleration[..],
-        &mut density_rate[..],
-        &mut energy_rate[..],
-        &mut max_mu[..],
-    )
-        .into_par_iter()
-        .enumerate()
-        .for_each(|(i, (acc, drho, du, mmax))| {
-            let pi_ = &packed[i];
-            let mut a = [0.0f64; 3];
-            let mut d = 0.0f64;
-            let mut e = 0.0f64;
-            let mut worst = 0.0f64;
-            for &j in nl.of(i) {
-                let pj = &packed[j as usize];
-                let xij = sub(pi_.x, pj.x);
-                let vij = sub(pi_.v, pj.v);
-                let r2 = dot(xij, xij);
-                let r = r2.sqrt();
-                let h_bar = 0.5 * (pi_.h + pj.h);
-                let gw = kernel_gradient(k.dw_dr(r, h_bar), xij, r);
-                let vx = dot(vij, xij);
-                let mu_ij = mu(h_bar, vx, r2);
-                let pi_ij = if mu_ij < 0.0 {
-                    let alpha = 0.5 * (pi_.alpha + pj.alpha);
-                    let beta = 0.5 * (pi_.beta + pj.beta);
-                    let c_bar = 0.5 * (pi_.c + pj.c);
-                    let rho_bar = 0.5 * (pi_.rho + pj.rho);
-                    viscosity_pi(alpha, beta, c_bar, rho_bar, mu_ij)
-                        * (0.5 * (pi_.balsara + pj.balsara))
-                } else {
-                    0.0
-                };
-                worst = worst.max(-mu_ij);
-                let f = momentum(pj.m, pi_.p_over_rho2 + pj.p_over_rho2, pi_ij, gw);
-                a[0] += f[0];
-                a[1] += f[1];
-                a[2] += f[2];
-                e += energy(pj.m, pi_.p_over_rho2, pi_ij, vij, gw);
-                if continuity_on {
-                    d += continuity(pj.m_over_rho, vij, gw);
+    let dim = k.dimension();
+    // Sums over the neighbours of i, one thread per particle in neighbour-list order.
+    let pair_sums = |i: usize| -> PairSums {
+        let pi_ = &packed[i];
+        let mut a = [0.0f64; 3];
+        let mut d = 0.0f64;
+        let mut e = 0.0f64;
+        let mut worst = 0.0f64;
+        // Strength: Σ V_j (v_j − v_i) ⊗ ∇W and M = Σ V_j (x_j − x_i) ⊗ ∇W.
+        let mut grad_raw = ZERO;
+        let mut m_corr = ZERO;
+        for &j in nl.of(i) {
+            let pj = &packed[j as usize];
+            let xij = sub(pi_.x, pj.x);
+            let vij = sub(pi_.v, pj.v);
+            let r2 = dot(xij, xij);
+            let r = r2.sqrt();
+            let h_bar = 0.5 * (pi_.h + pj.h);
+            let gw = kernel_gradient(k.dw_dr(r, h_bar), xij, r);
+            let vx = dot(vij, xij);
+            let mu_ij = mu(h_bar, vx, r2);
+            let pi_ij = if mu_ij < 0.0 {
+                let alpha = 0.5 * (pi_.alpha + pj.alpha);
+                let beta = 0.5 * (pi_.beta + pj.beta);
+                let c_bar = 0.5 * (pi_.c + pj.c);
+                let rho_bar = 0.5 * (pi_.rho + pj.rho);
+                viscosity_pi(alpha, beta, c_bar, rho_bar, mu_ij)
+                    * (0.5 * (pi_.balsara + pj.balsara))
+            } else {
+                0.0
+            };
+            worst = worst.max(-mu_ij);
+            let f = momentum(pj.m, pi_.p_over_rho2 + pj.p_over_rho2, pi_ij, gw);
+            a[0] += f[0];
+            a[1] += f[1];
+            a[2] += f[2];
+            e += energy(pj.m, pi_.p_over_rho2, pi_ij, vij, gw);
+            if continuity_on {
+                d += continuity(pj.m_over_rho, vij, gw);
+            }
+            if let Some(sr) = &s_over_rho2 {
+                let (si, sj) = (&sr[i], &sr[j as usize]);
+                let sum: Tensor3 =
+                    std::array::from_fn(|r| std::array::from_fn(|c| si[r][c] + sj[r][c]));
+                let fs = stress_momentum(pj.m, &sum, gw);
+                a[0] += fs[0];
+                a[1] += fs[1];
+                a[2] += fs[2];
+                let vol = pj.m_over_rho;
+                for r in 0..3 {
+                    let dv = -vol * vij[r];
+                    let dx = -vol * xij[r];
+                    for c in 0..3 {
+                        grad_raw[r][c] += dv * gw[c];
+                        m_corr[r][c] += dx * gw[c];
+                    }
                 }
             }
-            *acc = a;
-            *drho = pi_.rho * d;
-            *du = e;
-            *mmax = worst;
-        });
+        }
+        PairSums {
+            acceleration: a,
+            density_rate: pi_.rho * d,
+            energy_rate: e,
+            max_mu: worst,
+            grad_raw,
+            m_corr,
+        }
+    };
+
+    let mut stress_rate = Vec::new();
+    match (&stress, &returned) {
+        (Some(sv), Some(s_ret)) => {
+            stress_rate = vec![ZERO; n];
+            (
+                &mut acceleration[..],
+                &mut density_rate[..],
+                &mut energy_rate[..],
+                &mut max_mu[..],
+                &mut stress_rate[..],
+            )
+                .into_par_iter()
+                .enumerate()
+                .for_each(|(i, (acc, drho, du, mmax, sdot))| {
+                    let r = pair_sums(i);
+                    *acc = r.acceleration;
+                    *drho = r.density_rate;
+                    *mmax = r.max_mu;
+                    *du = r.energy_rate;
+                    if let Some(solid) = &sv.solids[state.material[i] as usize] {
+                        let grad_v = corrected_velocity_gradient(&r.grad_raw, &r.m_corr, dim);
+                        *sdot = deviatoric_stress_rate(&s_ret[i], &grad_v, solid.shear_modulus_pa);
+                        *du += deviatoric_power_wkg(&s_ret[i], &strain_rate(&grad_v), density[i]);
+                    }
+                });
+        }
+        _ => {
+            (
+                &mut acceleration[..],
+                &mut density_rate[..],
+                &mut energy_rate[..],
+                &mut max_mu[..],
+            )
+                .into_par_iter()
+                .enumerate()
+                .for_each(|(i, (acc, drho, du, mmax))| {
+                    let r = pair_sums(i);
+                    *acc = r.acceleration;
+                    *drho = r.density_rate;
+                    *du = r.energy_rate;
+                    *mmax = r.max_mu;
+                });
+        }
+    }
 
     Ok(Derivatives {
         acceleration_ms2: acceleration,
@@ -207,7 +328,97 @@ pub fn evaluate(
         pressure_pa: pressure,
         sound_speed_ms: sound,
         pair_count: nl.total(),
+        stress_rate,
     })
+}
+
+/// The neighbour sums of one particle.
+struct PairSums {
+    acceleration: [f64; 3],
+    density_rate: f64,
+    energy_rate: f64,
+    max_mu: f64,
+    /// Σ_j V_j (v_j − v_i) ⊗ ∇_iW_ij (zero without strength).
+    grad_raw: Tensor3,
+    /// M = Σ_j V_j (x_j − x_i) ⊗ ∇_iW_ij (zero without strength).
+    m_corr: Tensor3,
+}
+
+/// P after the strength model's treatment of tension, and the trial S returned onto the yield
+/// surface at that P (physics.md §5). The plastic work is not added to u separately: the
+/// energy equation's S:ε̇/ρ with the returned S already contains it (`strength::radial_return`).
+#[inline]
+pub fn limit_and_return(
+    solid: &SolidMaterial,
+    pressure_pa: f64,
+    s_trial: &Tensor3,
+    density_kgm3: f64,
+) -> (f64, Tensor3) {
+    let p = solid.strength.limit_tension(pressure_pa, solid.damage);
+    let r = solid.strength.return_to_yield(
+        s_trial,
+        p,
+        solid.damage,
+        solid.shear_modulus_pa,
+        density_kgm3,
+    );
+    (p, r.stress)
+}
+
+/// ∇v = G_raw·M⁻¹ from G_raw = Σ_j V_j (v_j − v_i) ⊗ ∇W and M = Σ_j V_j (x_j − x_i) ⊗ ∇W.
+///
+/// This is physics.md's Σ_j V_j (v_j − v_i)^α (L_i∇W)^β with L_i = (M⁻¹)ᵀ, the index order
+/// that recovers a linear velocity field exactly (`docs/physics.md` §1). Here ∇_iW_ij is radial,
+/// so M is symmetric and L = M⁻¹ is the same matrix, also at free surfaces. Only the leading `dimension`×`dimension` block is inverted
+/// (the other kernel-gradient components are zero). Following physics.md §1, L falls back to I
+/// (the plain SPH gradient) when M is singular, |det L| ∉ [0.2, 5] or some |L_ab| > 5.
+pub fn corrected_velocity_gradient(grad_raw: &Tensor3, m: &Tensor3, dimension: usize) -> Tensor3 {
+    let minv = correction_inverse(m, dimension);
+    std::array::from_fn(|a| {
+        std::array::from_fn(|b| (0..3).map(|g| grad_raw[a][g] * minv[g][b]).sum())
+    })
+}
+
+/// M⁻¹ on the `dimension` block (identity elsewhere), or I when the correction is rejected.
+fn correction_inverse(m: &Tensor3, dimension: usize) -> Tensor3 {
+    let mut inv = IDENTITY;
+    let det = match dimension {
+        1 => {
+            inv[0][0] = 1.0 / m[0][0];
+            m[0][0]
+        }
+        2 => {
+            let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
+            inv[0][0] = m[1][1] / det;
+            inv[0][1] = -m[0][1] / det;
+            inv[1][0] = -m[1][0] / det;
+            inv[1][1] = m[0][0] / det;
+            det
+        }
+        _ => {
+            let c = |r: usize, s: usize| {
+                let (r1, r2, s1, s2) = ((r + 1) % 3, (r + 2) % 3, (s + 1) % 3, (s + 2) % 3);
+                m[r1][s1] * m[r2][s2] - m[r1][s2] * m[r2][s1]
+            };
+            let det = m[0][0] * c(0, 0) + m[0][1] * c(0, 1) + m[0][2] * c(0, 2);
+            for (a, row) in inv.iter_mut().enumerate() {
+                for (b, x) in row.iter_mut().enumerate() {
+                    // (M⁻¹)_ab = cofactor_ba / det.
+                    *x = c(b, a) / det;
+                }
+            }
+            det
+        }
+    };
+    let det_l = 1.0 / det;
+    let ok = det.is_finite()
+        && det != 0.0
+        && (0.2..=5.0).contains(&det_l.abs())
+        && inv
+            .iter()
+            .flatten()
+            .all(|x| x.is_finite() && x.abs() <= 5.0);
+    if ok { inv } else { IDENTITY }
 }
 
 /// Per-particle inputs of the pair loop, packed for locality.
@@ -277,4 +488,72 @@ fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
     let d = sub(a, b);
     dot(d, d).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sph::kernel::KernelKind;
+
+    /// G_raw and M of particle `i` of a cloud, as the pair loop sums them.
+    fn sums(x: &[[f64; 3]], v: &[[f64; 3]], i: usize, h: f64, k: &Kernel) -> (Tensor3, Tensor3) {
+        let vol = 1.0; // equal volumes m/ρ
+        let (mut g, mut m) = (ZERO, ZERO);
+        for j in 0..x.len() {
+            let xij = sub(x[i], x[j]);
+            let r = dot(xij, xij).sqrt();
+            if j == i || r >= 2.0 * h {
+                continue;
+            }
+            let gw = kernel_gradient(k.dw_dr(r, h), xij, r);
+            for a in 0..3 {
+                for b in 0..3 {
+                    g[a][b] += vol * (v[j][a] - v[i][a]) * gw[b];
+                    m[a][b] += vol * (x[j][a] - x[i][a]) * gw[b];
+                }
+            }
+        }
+        (g, m)
+    }
+
+    #[test]
+    fn corrected_gradient_is_exact_for_a_linear_field_at_a_free_surface() {
+        // A half-space lattice (z ≥ 0) and a particle on its surface, where M is far from
+        // a multiple of I (M_zz ≈ 0.49 against M_xx ≈ 0.78).
+        let k = Kernel::new(KernelKind::CubicSpline, 3);
+        let a: Tensor3 = [[0.3, -1.2, 0.5], [0.7, 0.1, -0.4], [-0.9, 0.6, 0.2]];
+        let mut x = Vec::new();
+        for i in -3i32..=3 {
+            for j in -3i32..=3 {
+                for l in 0..=3 {
+                    // A slightly sheared lattice, so that M has off-diagonal terms.
+                    x.push([i as f64 + 0.2 * l as f64, j as f64, l as f64]);
+                }
+            }
+        }
+        let v: Vec<[f64; 3]> = x
+            .iter()
+            .map(|p| std::array::from_fn(|r| (0..3).map(|c| a[r][c] * p[c]).sum()))
+            .collect();
+        let i = x.iter().position(|p| *p == [0.0, 0.0, 0.0]).unwrap();
+        let (g, m) = sums(&x, &v, i, 1.2, &k);
+        assert!(m[0][2].abs() > 1e-3 && m[2][2] < 0.7 * m[0][0], "{m:?}");
+        // ∇_iW_ij is radial (∝ x_ij), so M = −Σ V (W'/r) x_ij ⊗ x_ij is symmetric: the two
+        // index orders L = M⁻¹ and L = (M⁻¹)ᵀ coincide in this solver.
+        let asym = (0..9)
+            .map(|q| (m[q / 3][q % 3] - m[q % 3][q / 3]).abs())
+            .fold(0.0f64, f64::max);
+        assert!(asym < 1e-15, "{asym}");
+        let grad = corrected_velocity_gradient(&g, &m, 3);
+        for r in 0..3 {
+            for c in 0..3 {
+                assert!((grad[r][c] - a[r][c]).abs() < 1e-12, "{grad:?}");
+            }
+        }
+        // Without the correction the surface gradient is badly off.
+        let plain_err = (g[2][2] - a[2][2]).abs();
+        assert!(plain_err > 0.05, "{plain_err}");
+        // A singular M (no neighbours) falls back to the plain gradient.
+        assert_eq!(correction_inverse(&ZERO, 3), IDENTITY);
+    }
 }

@@ -12,10 +12,14 @@
 
 use rayon::prelude::*;
 
-use super::derivatives::{DensityMode, Derivatives, RhsConfig, StateView, evaluate};
-use super::material_table::SphMaterial;
+use super::derivatives::{
+    DensityMode, Derivatives, RhsConfig, StateView, StressView, evaluate_with_stress,
+    limit_and_return,
+};
+use super::material_table::{SolidMaterial, SphMaterial};
 use super::neighbours::NeighbourError;
 use super::particles::Particles;
+use super::strength::tensor::Tensor3;
 
 /// Time-step control (`[time_step]` in a scenario).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -116,6 +120,14 @@ pub struct TimeStepLimit {
 /// Why the solver stopped.
 #[derive(Debug, thiserror::Error)]
 pub enum SolverError {
+    /// The strength table does not have one entry per material.
+    #[error("strength table has {solids} entries for {materials} materials")]
+    SolidTable {
+        /// Entries in the strength table.
+        solids: usize,
+        /// Materials in the run.
+        materials: usize,
+    },
     /// Neighbour search failed.
     #[error("step {step}, t = {time_s:e} s: {source}")]
     Neighbours {
@@ -174,16 +186,42 @@ pub struct Simulation {
     pub time_s: f64,
     /// Completed steps.
     pub step: u64,
+    /// Strength per material index (`None`: fluid). Empty, or all `None`, for hydrodynamics.
+    pub solids: Vec<Option<SolidMaterial>>,
+    /// Prescribed-velocity particles (driven boundaries, element tests): where `true`, the
+    /// particle keeps its velocity and moves ballistically; the forces on it are still
+    /// evaluated (the reaction, in the derivatives). Empty (the default) means none. It is run
+    /// configuration, not checkpointed state: set it again after a resume.
+    pub fixed_velocity: Vec<bool>,
     derivatives: Derivatives,
 }
 
 impl Simulation {
-    /// Starts a run: sets h from the density, evaluates the derivatives of the initial state.
+    /// Starts a hydrodynamic run: sets h from the density, evaluates the derivatives of the
+    /// initial state.
     pub fn new(
-        mut particles: Particles,
+        particles: Particles,
         materials: Vec<SphMaterial>,
         config: SolverConfig,
     ) -> Result<Self, SolverError> {
+        Self::with_solids(particles, materials, Vec::new(), config)
+    }
+
+    /// Starts a run in which the materials with an entry in `solids` (one per material, or
+    /// empty) carry deviatoric stress. The initial S is read from the particles' stress fields
+    /// (zero when absent) and returned onto the yield surface.
+    pub fn with_solids(
+        mut particles: Particles,
+        materials: Vec<SphMaterial>,
+        solids: Vec<Option<SolidMaterial>>,
+        config: SolverConfig,
+    ) -> Result<Self, SolverError> {
+        if !solids.is_empty() && solids.len() != materials.len() {
+            return Err(SolverError::SolidTable {
+                solids: solids.len(),
+                materials: materials.len(),
+            });
+        }
         update_smoothing_lengths(&mut particles, &config);
         let mut sim = Simulation {
             particles,
@@ -191,8 +229,14 @@ impl Simulation {
             config,
             time_s: 0.0,
             step: 0,
+            solids,
+            fixed_velocity: Vec::new(),
             derivatives: Derivatives::default(),
         };
+        if sim.has_strength() {
+            let s = sim.particles.deviatoric_stress();
+            sim.particles.set_deviatoric_stress(&s);
+        }
         let d = sim.evaluate_at_current()?;
         if config.rhs.density_mode == DensityMode::Summation {
             sim.particles.density_kgm3.clone_from(&d.density_kgm3);
@@ -204,22 +248,42 @@ impl Simulation {
     }
 
     /// Rebuilds a run from a checkpoint's content (the derivatives at the stored state).
+    #[allow(clippy::too_many_arguments)]
     pub fn restore(
         particles: Particles,
         materials: Vec<SphMaterial>,
+        solids: Vec<Option<SolidMaterial>>,
         config: SolverConfig,
         time_s: f64,
         step: u64,
         derivatives: Derivatives,
     ) -> Self {
+        let mut derivatives = derivatives;
+        // A checkpoint without stress rates (written before a material had strength) resumes
+        // with dS/dt = 0 rather than indexing past the end.
+        if solids.iter().any(Option::is_some) && derivatives.stress_rate.len() != particles.len() {
+            derivatives.stress_rate = vec![[[0.0; 3]; 3]; particles.len()];
+        }
         Simulation {
             particles,
             materials,
             config,
             time_s,
             step,
+            solids,
+            fixed_velocity: Vec::new(),
             derivatives,
         }
+    }
+
+    /// True when some material carries deviatoric stress.
+    pub fn has_strength(&self) -> bool {
+        self.solids.iter().any(Option::is_some)
+    }
+
+    /// The strength of material `material`, if it has one.
+    fn solid_of(&self, material: u16) -> Option<&SolidMaterial> {
+        self.solids.get(material as usize).and_then(Option::as_ref)
     }
 
     /// Derivatives at the current state.
@@ -238,7 +302,12 @@ impl Simulation {
             smoothing_length_m: &p.smoothing_length_m,
             material: &p.material,
         };
-        evaluate(&view, &self.materials, &self.config.rhs).map_err(|source| {
+        let s = self.has_strength().then(|| p.deviatoric_stress());
+        let stress = s.as_ref().map(|s| StressView {
+            deviatoric_stress_pa: s,
+            solids: &self.solids,
+        });
+        evaluate_with_stress(&view, stress, &self.materials, &self.config.rhs).map_err(|source| {
             SolverError::Neighbours {
                 step: self.step,
                 time_s: self.time_s,
@@ -258,7 +327,14 @@ impl Simulation {
             .into_par_iter()
             .map(|i| {
                 let h = p.smoothing_length_m[i];
-                let c = p.sound_speed_ms[i];
+                let mut c = p.sound_speed_ms[i];
+                // Solids: the longitudinal speed c_L = √((K + 4G/3)/ρ) = √(c² + 4G/(3ρ))
+                // (physics.md §2).
+                if let Some(solid) = self.solid_of(p.material[i])
+                    && solid.shear_modulus_pa > 0.0
+                {
+                    c = (c * c + 4.0 * solid.shear_modulus_pa / (3.0 * p.density_kgm3[i])).sqrt();
+                }
                 let visc = &self.materials[p.material[i] as usize].viscosity;
                 let signal = c + 1.2 * (visc.alpha * c + visc.beta * d.max_mu_ms[i]);
                 let mut best = (f64::INFINITY, Limiter::Courant);
@@ -272,7 +348,7 @@ impl Simulation {
                 }
                 let a = d.acceleration_ms2[i];
                 let amag = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
-                if amag > 0.0 {
+                if amag > 0.0 && !self.fixed_velocity.get(i).copied().unwrap_or(false) {
                     take(
                         ts.acceleration_factor * (h / amag).sqrt(),
                         Limiter::Acceleration,
@@ -342,10 +418,17 @@ impl Simulation {
         let f0 = &self.derivatives;
         let n = p.len();
         let half = 0.5 * dt;
+        let fixed_velocity = &self.fixed_velocity;
+        let fixed = |i: usize| fixed_velocity.get(i).copied().unwrap_or(false);
         let x_new: Vec<[f64; 3]> = (0..n)
             .into_par_iter()
             .map(|i| {
-                let (x, v, a) = (p.position_m[i], p.velocity_ms[i], f0.acceleration_ms2[i]);
+                let (x, v) = (p.position_m[i], p.velocity_ms[i]);
+                let a = if fixed(i) {
+                    [0.0; 3]
+                } else {
+                    f0.acceleration_ms2[i]
+                };
                 [
                     x[0] + dt * (v[0] + half * a[0]),
                     x[1] + dt * (v[1] + half * a[1]),
@@ -356,7 +439,12 @@ impl Simulation {
         let v_pred: Vec<[f64; 3]> = (0..n)
             .into_par_iter()
             .map(|i| {
-                let (v, a) = (p.velocity_ms[i], f0.acceleration_ms2[i]);
+                let v = p.velocity_ms[i];
+                let a = if fixed(i) {
+                    [0.0; 3]
+                } else {
+                    f0.acceleration_ms2[i]
+                };
                 [v[0] + dt * a[0], v[1] + dt * a[1], v[2] + dt * a[2]]
             })
             .collect();
@@ -381,25 +469,56 @@ impl Simulation {
             smoothing_length_m: &p.smoothing_length_m,
             material: &p.material,
         };
-        let f1 = evaluate(&view, &self.materials, &self.config.rhs).map_err(|source| {
-            SolverError::Neighbours {
+        // Strength: S is predicted like ρ and u (the evaluation returns it onto the surface).
+        let s_old: Option<Vec<Tensor3>> = self.has_strength().then(|| p.deviatoric_stress());
+        let s_pred: Option<Vec<Tensor3>> = s_old.as_ref().map(|s0| {
+            s0.par_iter()
+                .zip(&f0.stress_rate)
+                .map(|(s, r)| {
+                    std::array::from_fn(|a| std::array::from_fn(|b| s[a][b] + dt * r[a][b]))
+                })
+                .collect()
+        });
+        let stress = s_pred.as_ref().map(|s| StressView {
+            deviatoric_stress_pa: s,
+            solids: &self.solids,
+        });
+        let f1 = evaluate_with_stress(&view, stress, &self.materials, &self.config.rhs).map_err(
+            |source| SolverError::Neighbours {
                 step: self.step,
                 time_s: self.time_s,
                 source,
-            }
-        })?;
+            },
+        )?;
         drop(v_pred);
         drop(u_pred);
         drop(rho_pred);
+        drop(s_pred);
+        let s_new: Option<Vec<Tensor3>> = s_old.map(|s0| {
+            s0.par_iter()
+                .zip(&self.derivatives.stress_rate)
+                .zip(&f1.stress_rate)
+                .map(|((s, r0), r1)| {
+                    std::array::from_fn(|a| {
+                        std::array::from_fn(|b| s[a][b] + half * (r0[a][b] + r1[a][b]))
+                    })
+                })
+                .collect()
+        });
 
         let p = &mut self.particles;
         let f0 = &self.derivatives;
         p.position_m = x_new;
+        let fixed_velocity = &self.fixed_velocity;
         p.velocity_ms
             .par_iter_mut()
             .zip(&f0.acceleration_ms2)
             .zip(&f1.acceleration_ms2)
-            .for_each(|((v, a0), a1)| {
+            .enumerate()
+            .for_each(|(i, ((v, a0), a1))| {
+                if fixed_velocity.get(i).copied().unwrap_or(false) {
+                    return;
+                }
                 for k in 0..3 {
                     v[k] += half * (a0[k] + a1[k]);
                 }
@@ -418,6 +537,9 @@ impl Simulation {
         } else {
             p.density_kgm3.clone_from(&f1.density_kgm3);
         }
+        if let Some(s) = &s_new {
+            p.set_deviatoric_stress(s);
+        }
         self.derivatives = f1;
         self.time_s += dt;
         self.step += 1;
@@ -427,8 +549,11 @@ impl Simulation {
         Ok(limit)
     }
 
-    /// Pressure and sound speed at the current (corrected) state.
+    /// Pressure and sound speed at the current (corrected) state; with strength, also the
+    /// tension limit of P and the return of S onto the yield surface at that P (so after every
+    /// step √J2 ≤ Y(P, D) holds for the stored S and P).
     fn update_eos(&mut self) {
+        let strength = self.has_strength();
         let p = &mut self.particles;
         let mats = &self.materials;
         let (rho, u, mat) = (&p.density_kgm3, &p.internal_energy_jkg, &p.material);
@@ -440,6 +565,20 @@ impl Simulation {
                 *pr = pp;
                 *c = cc;
             });
+        if !strength {
+            return;
+        }
+        let mut s = p.deviatoric_stress();
+        let solids = &self.solids;
+        (&mut p.pressure_pa[..], &mut s[..])
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(i, (pr, si))| {
+                if let Some(solid) = &solids[mat[i] as usize] {
+                    (*pr, *si) = limit_and_return(solid, *pr, si, rho[i]);
+                }
+            });
+        p.set_deviatoric_stress(&s);
     }
 
     /// First particle (by index) with a non-finite field or a non-positive density.
@@ -451,7 +590,8 @@ impl Simulation {
                 && p.internal_energy_jkg[i].is_finite()
                 && p.pressure_pa[i].is_finite()
                 && p.density_kgm3[i].is_finite()
-                && p.density_kgm3[i] > 0.0)
+                && p.density_kgm3[i] > 0.0
+                && p.model_fields.iter().all(|f| f.values[i].is_finite()))
         });
         let Some(i) = bad else { return Ok(()) };
         let (quantity, value) = if let Some(v) = p.position_m[i].iter().find(|v| !v.is_finite()) {
@@ -462,6 +602,8 @@ impl Simulation {
             ("internal energy", p.internal_energy_jkg[i])
         } else if !p.pressure_pa[i].is_finite() {
             ("pressure", p.pressure_pa[i])
+        } else if let Some(f) = p.model_fields.iter().find(|f| !f.values[i].is_finite()) {
+            (model_field_label(&f.name), f.values[i])
         } else {
             ("density", p.density_kgm3[i])
         };
@@ -472,6 +614,15 @@ impl Simulation {
             quantity,
             value,
         })
+    }
+}
+
+/// A static label for a model field in [`SolverError::NonFinite`].
+fn model_field_label(name: &str) -> &'static str {
+    if super::particles::STRESS_FIELDS.contains(&name) {
+        "deviatoric stress"
+    } else {
+        "model field"
     }
 }
 

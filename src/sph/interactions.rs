@@ -106,6 +106,21 @@ pub fn energy(m_j: f64, p_i_over_rho2: f64, pi_ij: f64, v_ij: [f64; 3], grad_w: 
     m_j * (p_i_over_rho2 + 0.5 * pi_ij) * dot(v_ij, grad_w)
 }
 
+/// Deviatoric-stress pair term of the momentum equation (physics.md §1, σ = −P·I + S): the
+/// contribution m_j (S_i/ρ_i² + S_j/ρ_j²)·∇_iW_ij to dv_i/dt, with
+/// `s_over_rho2_sum` = S_i/ρ_i² + S_j/ρ_j² (Pa·m⁶/kg²). Together with [`momentum`] this is
+/// m_j (σ_i/ρ_i² + σ_j/ρ_j² − Π_ij I)·∇_iW_ij. The sum is formed once per pair, so the term is
+/// exactly antisymmetric under i ↔ j (∇_jW_ji = −∇_iW_ij) and momentum is conserved.
+#[inline]
+pub fn stress_momentum(m_j: f64, s_over_rho2_sum: &[[f64; 3]; 3], grad_w: [f64; 3]) -> [f64; 3] {
+    let s = s_over_rho2_sum;
+    [
+        m_j * dot(s[0], grad_w),
+        m_j * dot(s[1], grad_w),
+        m_j * dot(s[2], grad_w),
+    ]
+}
+
 /// Balsara (1995) limiter f = |∇·v|/(|∇·v| + |∇×v| + 10⁻⁴ c/h): ≈ 1 in shocks, ≈ 0 in shear.
 #[inline]
 pub fn balsara_factor(div_v: f64, curl_v_norm: f64, c: f64, h: f64) -> f64 {
@@ -159,6 +174,23 @@ mod tests {
         let ej = energy(mi, prj, pi, vji, gneg);
         let total = mi * dot(vi, ai) + mj * dot(vj, aj) + mi * ei + mj * ej;
         assert!(total.abs() < 1e-15, "{total}");
+    }
+
+    #[test]
+    fn stress_pair_term_is_antisymmetric_and_has_known_value() {
+        // Uniaxial deviator S_xx = 2, S_yy = S_zz = −1 (sum over the pair), ∇W along x: the
+        // pull is m_j S_xx ∂W/∂x along x only.
+        let s = [[2.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]];
+        let f = stress_momentum(3.0, &s, [0.5, 0.0, 0.0]);
+        assert_eq!(f, [3.0, 0.0, 0.0]);
+        let s = [[2.0, 0.3, -0.1], [0.3, -1.0, 0.4], [-0.1, 0.4, -1.0]];
+        let (a, b) = (
+            stress_momentum(1.0, &s, [0.2, -0.7, 0.3]),
+            stress_momentum(1.0, &s, [-0.2, 0.7, -0.3]),
+        );
+        for k in 0..3 {
+            assert_eq!(a[k], -b[k]);
+        }
     }
 
     #[test]

@@ -4,6 +4,20 @@
 //! distension, stress, …) register named [`ModelField`]s, which are carried through snapshots and
 //! checkpoints without the core having to know what they mean.
 
+/// Model-field names of the six independent components of the deviatoric stress S (Pa), in
+/// the order xx, yy, zz, xy, xz, yz. S is symmetric; the stored trace is the integrated one.
+pub const STRESS_FIELDS: [&str; 6] = [
+    "stress_xx",
+    "stress_yy",
+    "stress_zz",
+    "stress_xy",
+    "stress_xz",
+    "stress_yz",
+];
+
+/// (row, column) of each [`STRESS_FIELDS`] entry.
+const STRESS_COMPONENTS: [(usize, usize); 6] = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)];
+
 /// A named per-particle scalar owned by a physics model (written as an extra snapshot column).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ModelField {
@@ -122,6 +136,32 @@ impl Particles {
             }
         };
         &mut self.model_fields[idx].values
+    }
+
+    /// The deviatoric stress S (Pa) per particle from the [`STRESS_FIELDS`] model fields
+    /// (zero where they are not registered).
+    pub fn deviatoric_stress(&self) -> Vec<[[f64; 3]; 3]> {
+        let cols: Vec<Option<&[f64]>> = STRESS_FIELDS.iter().map(|n| self.field(n)).collect();
+        let get = |c: usize, i: usize| cols[c].map_or(0.0, |v| v[i]);
+        (0..self.len())
+            .map(|i| {
+                let (xx, yy, zz) = (get(0, i), get(1, i), get(2, i));
+                let (xy, xz, yz) = (get(3, i), get(4, i), get(5, i));
+                [[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]
+            })
+            .collect()
+    }
+
+    /// Stores the symmetric deviatoric stress `s` (Pa) in the [`STRESS_FIELDS`] model fields,
+    /// registering them if needed (so snapshots and checkpoints carry S).
+    pub fn set_deviatoric_stress(&mut self, s: &[[[f64; 3]; 3]]) {
+        for (c, name) in STRESS_FIELDS.iter().enumerate() {
+            let (a, b) = STRESS_COMPONENTS[c];
+            let dst = self.field_mut(name);
+            for (d, t) in dst.iter_mut().zip(s) {
+                *d = t[a][b];
+            }
+        }
     }
 
     /// Registers model field `name` (zero-filled) if absent and returns its values.

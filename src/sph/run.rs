@@ -282,6 +282,7 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
             let sim = Simulation::restore(
                 ck.particles,
                 setup.materials,
+                setup.solids,
                 config,
                 ck.time_s,
                 ck.step,
@@ -292,7 +293,12 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
         None => {
             let initial = setup.particles.clone();
             let materials = setup.materials.clone();
-            let sim = match Simulation::new(setup.particles, setup.materials, setup.solver) {
+            let sim = match Simulation::with_solids(
+                setup.particles,
+                setup.materials,
+                setup.solids,
+                setup.solver,
+            ) {
                 Ok(sim) => sim,
                 Err(source) => {
                     let snapshot = out.write_particles(&initial, &materials, 0.0, 0)?;

@@ -74,7 +74,7 @@ impl std::str::FromStr for KernelKind {
             "matern52" | "matern_52" | "matern5/2" | "matern" => Ok(KernelKind::Matern52),
             "squared_exponential" | "se" | "rbf" | "gaussian" => Ok(KernelKind::SquaredExponential),
             o => Err(format!(
-                "unknown kernel '{o}' (expected matern52 or squared_exponential)"
+                "unknown kernel '{o}' (expected matern52 or se / squared_exponential)"
             )),
         }
     }

@@ -65,9 +65,13 @@ pub(crate) fn temp_path(path: &Path) -> PathBuf {
 
 /// Moves the drawn temporary file to its final name.
 pub(crate) fn finish(tmp: &Path, path: &Path) -> Result<(), PlotError> {
-    std::fs::rename(tmp, path).map_err(|source| PlotError::Io {
-        path: path.to_path_buf(),
-        source,
+    std::fs::rename(tmp, path).map_err(|source| {
+        // Leave nothing half-done behind.
+        let _ = std::fs::remove_file(tmp);
+        PlotError::Io {
+            path: path.to_path_buf(),
+            source,
+        }
     })
 }
 

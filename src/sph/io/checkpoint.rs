@@ -16,7 +16,7 @@ use crate::sph::particles::{ModelField, Particles};
 /// File magic.
 pub const MAGIC: &[u8; 8] = b"EJCKPT\0\0";
 /// Current format version; readers reject any other.
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
 
 /// Everything a run needs to continue.
 #[derive(Clone, Debug, PartialEq)]
@@ -156,6 +156,12 @@ pub fn encode(c: &Checkpoint) -> Vec<u8> {
     w.f64s(&d.pressure_pa);
     w.f64s(&d.sound_speed_ms);
     w.u64(d.pair_count as u64);
+    w.u64(d.stress_rate.len() as u64);
+    for t in &d.stress_rate {
+        for row in t {
+            w.f64s(row);
+        }
+    }
     let payload = w.0;
     let mut out = Vec::with_capacity(payload.len() + 52);
     out.extend_from_slice(MAGIC);
@@ -219,7 +225,7 @@ pub fn decode(bytes: &[u8]) -> Result<Checkpoint, CheckpointError> {
         let values = r.f64s(n)?;
         model_fields.push(ModelField { name, values });
     }
-    let derivatives = Derivatives {
+    let mut derivatives = Derivatives {
         acceleration_ms2: r.vec3s(n)?,
         density_rate: r.f64s(n)?,
         energy_rate: r.f64s(n)?,
@@ -228,7 +234,22 @@ pub fn decode(bytes: &[u8]) -> Result<Checkpoint, CheckpointError> {
         pressure_pa: r.f64s(n)?,
         sound_speed_ms: r.f64s(n)?,
         pair_count: r.u64()? as usize,
+        stress_rate: Vec::new(),
     };
+    let ns = r.len()?;
+    if ns != 0 && ns != n {
+        return Err(CheckpointError::Corrupt(
+            "stress-rate count differs from particle count",
+        ));
+    }
+    derivatives.stress_rate = (0..ns)
+        .map(|_| {
+            let v = r.f64s(9)?;
+            Ok(std::array::from_fn(|a| {
+                std::array::from_fn(|b| v[3 * a + b])
+            }))
+        })
+        .collect::<Result<Vec<_>, CheckpointError>>()?;
     if !r.0.is_empty() {
         return Err(CheckpointError::Corrupt("trailing bytes in payload"));
     }
@@ -351,6 +372,7 @@ mod tests {
                 pressure_pa: vec![1.0, 1.0],
                 sound_speed_ms: vec![1.2, 1.2],
                 pair_count: 2,
+                stress_rate: vec![[[1.0, -2.0, 3.5], [0.0, 1e-300, 2.0], [-0.0, 4.0, 5.0]]; 2],
             },
         }
     }
@@ -374,10 +396,10 @@ mod tests {
             Err(CheckpointError::Corrupt(_))
         ));
         let mut v2 = bytes.clone();
-        v2[8] = 2;
+        v2[8] = 1;
         assert!(matches!(
             decode(&v2),
-            Err(CheckpointError::Version { found: 2 })
+            Err(CheckpointError::Version { found: 1 })
         ));
         assert!(matches!(
             decode(b"hello world, not a checkpoint"),

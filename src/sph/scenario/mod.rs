@@ -20,8 +20,8 @@ use super::eos::Eos;
 use super::integrator::{SolverConfig, TimeStepConfig, h_factor_for_neighbours};
 use super::interactions::ViscosityParams;
 use super::kernel::{Kernel, KernelKind};
-use super::material::Material;
-use super::material_table::SphMaterial;
+use super::material::{Material, SolidParams};
+use super::material_table::{SolidMaterial, SphMaterial};
 use super::particles::Particles;
 
 /// Snapshot file format.
@@ -165,6 +165,11 @@ pub struct MaterialSpec {
     /// Monaghan viscosity α, β and the Balsara switch.
     #[serde(default)]
     pub viscosity: ViscosityParams,
+    /// Solid parameters (shear modulus, strength, …; `material::SolidParams`). They override
+    /// the library material's; without either the material is a fluid. Only `shear_modulus_pa`
+    /// and `strength` (with `initial_damage`) act in the solver so far.
+    #[serde(default)]
+    pub solid: Option<SolidParams>,
 }
 
 /// One `[[initial]]` block.
@@ -233,6 +238,8 @@ pub struct Setup {
     pub materials: Vec<SphMaterial>,
     /// Solver settings.
     pub solver: SolverConfig,
+    /// Strength per material index (`None`: fluid); all `None` in a hydrodynamic run.
+    pub solids: Vec<Option<SolidMaterial>>,
 }
 
 impl Scenario {
@@ -338,6 +345,31 @@ impl Scenario {
                 Material::builtin(lib)
                     .map_err(|e| bad(&format!("{key}.library"), e.to_string()))?;
             }
+            let library_solid = m
+                .library
+                .as_ref()
+                .and_then(|lib| Material::builtin(lib).ok())
+                .and_then(|mat| mat.solid);
+            if let Some(solid) = m.solid.as_ref().or(library_solid.as_ref()) {
+                solid
+                    .validate()
+                    .map_err(|e| bad(&format!("{key}.solid"), e.to_string()))?;
+                // Porosity and fracture have model files but are not yet integrated: refuse
+                // them rather than run a porous or brittle material as a dense, intact one.
+                for (present, model) in [
+                    (solid.porosity.is_some(), "porosity"),
+                    (solid.fracture.is_some(), "fracture"),
+                ] {
+                    if present {
+                        return Err(bad(
+                            &format!("{key}.solid.{model}"),
+                            "is not yet coupled to the solver (only shear_modulus_pa, \
+                             strength and initial_damage act); use a material without it"
+                                .into(),
+                        ));
+                    }
+                }
+            }
             if let Some(eos) = &m.eos {
                 eos.validate()
                     .map_err(|e| bad(&format!("{key}.eos"), e.to_string()))?;
@@ -395,18 +427,27 @@ impl Scenario {
         let h_factor = h_factor_for_neighbours(self.target_neighbours(), dim);
         let names: Vec<&String> = self.materials.keys().collect();
         let mut materials = Vec::with_capacity(names.len());
+        let mut solids = Vec::with_capacity(names.len());
         for (name, spec) in &self.materials {
-            let eos = match (&spec.eos, &spec.library) {
+            let library = spec
+                .library
+                .as_ref()
+                .map(|lib| {
+                    Material::builtin(lib).map_err(|e| ScenarioError::Invalid {
+                        path: path.to_path_buf(),
+                        key: format!("materials.{name}.library"),
+                        message: e.to_string(),
+                    })
+                })
+                .transpose()?;
+            let solid = spec
+                .solid
+                .as_ref()
+                .or_else(|| library.as_ref().and_then(|m| m.solid()));
+            solids.push(solid.and_then(SolidMaterial::from_params));
+            let eos = match (&spec.eos, library) {
                 (Some(e), _) => e.clone(),
-                (None, Some(lib)) => {
-                    Material::builtin(lib)
-                        .map_err(|e| ScenarioError::Invalid {
-                            path: path.to_path_buf(),
-                            key: format!("materials.{name}.library"),
-                            message: e.to_string(),
-                        })?
-                        .eos
-                }
+                (None, Some(lib)) => lib.eos,
                 (None, None) => {
                     return Err(ScenarioError::Invalid {
                         path: path.to_path_buf(),
@@ -478,6 +519,7 @@ impl Scenario {
             particles,
             materials,
             solver,
+            solids,
         })
     }
 }
@@ -604,5 +646,63 @@ path = "p.csv"
         assert_eq!(setup.particles.position_m[7], [5.0, 0.0, 0.0]);
         assert_eq!(setup.materials[1].name, "b");
         assert!((setup.particles.mass_kg[0] - 2.7).abs() < 1e-12);
+    }
+
+    #[test]
+    fn solid_parameters_give_strength_and_uncoupled_models_are_refused() {
+        let text = r#"
+[run]
+dimension = 3
+end_time_s = 1e-4
+
+[materials.rock]
+library = "basalt-murnaghan"
+solid = { shear_modulus_pa = 22.7e9, strength = { type = "drucker-prager", cohesion_pa = 1e5, friction = 0.55, yield_limit_pa = 1e9 } }
+
+[materials.al]
+library = "aluminium-projectile"
+
+[materials.gas]
+library = "ideal-gas"
+
+[[initial]]
+type = "lattice"
+material = "rock"
+region = { shape = "box", min_m = [0, 0, 0], max_m = [0.3, 0.3, 0.3] }
+spacing_m = 0.1
+density_kgm3 = 2860.0
+internal_energy_jkg = 0.0
+"#;
+        let path = Path::new("solid.toml");
+        let setup = Scenario::from_toml(text, path)
+            .unwrap()
+            .build(path, Path::new("."))
+            .unwrap();
+        // Name order: al, gas, rock.
+        let names: Vec<&str> = setup.materials.iter().map(|m| m.name.as_str()).collect();
+        assert_eq!(names, ["al", "gas", "rock"]);
+        let al = setup.solids[0].as_ref().expect("built-in strength");
+        assert!(matches!(
+            al.strength,
+            crate::sph::strength::StrengthModel::VonMises(_)
+        ));
+        assert_eq!(al.shear_modulus_pa, 26.5e9);
+        assert!(setup.solids[1].is_none());
+        let rock = setup.solids[2].as_ref().expect("inline strength");
+        assert_eq!(rock.shear_modulus_pa, 22.7e9);
+        // A built-in with porosity is refused, naming the key.
+        let porous = text.replace(
+            "library = \"aluminium-projectile\"",
+            "library = \"regolith-matrix\"",
+        );
+        let e = Scenario::from_toml(&porous, path).unwrap_err().to_string();
+        assert!(e.contains("materials.al.solid.porosity"), "{e}");
+        // A bad solid parameter names the key.
+        let bad = text.replace("shear_modulus_pa = 22.7e9", "shear_modulus_pa = -1.0");
+        let e = Scenario::from_toml(&bad, path).unwrap_err().to_string();
+        assert!(
+            e.contains("materials.rock.solid") && e.contains("shear_modulus_pa"),
+            "{e}"
+        );
     }
 }
