@@ -226,6 +226,13 @@ struct ConeOut {
 
 /// Runs `ejecta analyze`.
 pub fn run(args: &AnalyzeArgs) -> Result<()> {
+    if let Some(out) = &args.out {
+        let mut inputs: Vec<&std::path::Path> = vec![&args.snapshot];
+        if let Some(i) = &args.initial {
+            inputs.push(i);
+        }
+        crate::provenance::ensure_distinct(out, &inputs)?;
+    }
     let dir = parse_vec3("impact-direction", &args.impact_direction)?;
     let n_dir = dir.iter().map(|c| c * c).sum::<f64>().sqrt();
     if !(args.impact_speed_m_s.is_finite() && args.impact_speed_m_s > 0.0) {

@@ -1,7 +1,7 @@
 //! `ejecta campaign`: plan a design of SPH runs, run it locally or as a SLURM job array
 //! (resumable), and collect the training table for `ejecta train`.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 
@@ -233,6 +233,26 @@ pub fn run(args: &CampaignArgs) -> Result<()> {
             id_prefix,
         } => {
             let cd = CampaignDir::open(dir)?;
+            // The campaign's own files (design, campaign copy, runs) must never be overwritten.
+            if let (Ok(o), Ok(d)) = (
+                std::fs::canonicalize(
+                    out.parent()
+                        .filter(|p| !p.as_os_str().is_empty())
+                        .unwrap_or(Path::new(".")),
+                ),
+                std::fs::canonicalize(dir),
+            ) {
+                let name = out.file_name().and_then(|n| n.to_str()).unwrap_or("");
+                if (o == d && ["design.csv", "campaign.toml", "runs"].contains(&name))
+                    || o.starts_with(d.join("runs"))
+                {
+                    bail!(
+                        "--out {} would overwrite the campaign's own files; write the table elsewhere",
+                        out.display()
+                    );
+                }
+            }
+            crate::provenance::ensure_distinct(out, &[])?;
             let t = collect::write_table(&cd, id_prefix, out)?;
             eprintln!(
                 "wrote {}: {} rows ({} ok, {} failed, {} pending)",
