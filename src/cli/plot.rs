@@ -241,11 +241,11 @@ fn read_samples(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>)> {
     let mut cols = vec![Vec::new(); header.len()];
     for (r, rec) in rdr.records().enumerate() {
         let rec =
-            rec.with_context(|| format!("{}: record {}: malformed CSV", path.display(), r + 1))?;
+            rec.with_context(|| format!("{}: data row {}: malformed CSV", path.display(), r + 1))?;
         for (j, v) in rec.iter().enumerate() {
             let x: f64 = v.parse().with_context(|| {
                 format!(
-                    "{}: record {}, column `{}`: `{v}` is not a number",
+                    "{}: data row {}, column `{}`: `{v}` is not a number",
                     path.display(),
                     r + 1,
                     header[j]
