@@ -6,6 +6,7 @@
 
 use rayon::prelude::*;
 
+use super::artificial_stress::{self, ArtificialStress};
 use super::interactions::{
     balsara_factor, continuity, dot, energy, kernel_gradient, momentum, mu, stress_momentum,
     viscosity_pi,
@@ -13,6 +14,7 @@ use super::interactions::{
 use super::kernel::Kernel;
 use super::material_table::{SolidMaterial, SphMaterial};
 use super::neighbours::{NeighbourError, NeighbourList, find_neighbours};
+use super::porosity::{PAlpha, deviatoric_rate};
 use super::strength::hooke::{deviatoric_power_wkg, deviatoric_stress_rate, strain_rate};
 use super::strength::tensor::{IDENTITY, Tensor3, ZERO};
 
@@ -91,6 +93,32 @@ pub struct StressView<'a> {
     pub solids: &'a [Option<SolidMaterial>],
 }
 
+/// The porosity inputs of one evaluation.
+#[derive(Clone, Copy, Debug)]
+pub struct PorosityView<'a> {
+    /// Distension α at the start of the step per particle (≥ 1; ignored for dense materials).
+    pub distension: &'a [f64],
+    /// P-α model per material index (`None`: dense matrix, α plays no role).
+    pub models: &'a [Option<PAlpha>],
+}
+
+impl PorosityView<'_> {
+    /// The P-α model of material `material`, if porous.
+    #[inline]
+    pub fn model(&self, material: u16) -> Option<&PAlpha> {
+        self.models.get(material as usize).and_then(Option::as_ref)
+    }
+}
+
+/// The artificial-stress inputs of one evaluation (Monaghan 2000; Gray et al. 2001).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ArtificialStressView {
+    /// ε and n (only used when `enabled`).
+    pub settings: ArtificialStress,
+    /// η of h = η·Δp, so that the particle spacing Δp in f_ij = W(r)/W(Δp) is h̄/η.
+    pub h_factor: f64,
+}
+
 /// Evaluates all time derivatives at `state` (hydrodynamics only: no material has strength).
 pub fn evaluate(
     state: &StateView<'_>,
@@ -110,6 +138,30 @@ pub fn evaluate(
 pub fn evaluate_with_stress(
     state: &StateView<'_>,
     stress: Option<StressView<'_>>,
+    materials: &[SphMaterial],
+    cfg: &RhsConfig,
+) -> Result<Derivatives, NeighbourError> {
+    evaluate_with_models(state, stress, None, None, materials, cfg)
+}
+
+/// [`evaluate_with_stress`] with P-α porosity when `porosity` is given (physics.md §4).
+///
+/// For a porous particle the EOS step first projects α onto the crush curve at the evaluated
+/// (ρ, u) ([`PAlpha::update`], which never increases α), then uses P = P_s(αρ, u)/α and the
+/// interpolated sound speed; its dS/dt is the porous rate
+/// [`deviatoric_rate`](crate::sph::porosity::deviatoric_rate) with the factor f and dα/dt of
+/// [`PAlpha::alpha_rate`] at the evaluated rates. Dense particles, and every particle when
+/// `porosity = None`, follow exactly the arithmetic of [`evaluate_with_stress`].
+///
+/// With an enabled `artificial`, dv_i/dt gains the pair term
+/// m_j f_ijⁿ (R_i + R_j)·∇_iW_ij of [`artificial_stress`](crate::sph::artificial_stress), with
+/// R from σ = −P·I + S (S the returned stress, zero for fluids and in runs without strength)
+/// and f_ij = W(r_ij, h̄)/W(h̄/η, h̄). Disabled or `None`, the arithmetic is unchanged.
+pub fn evaluate_with_models(
+    state: &StateView<'_>,
+    stress: Option<StressView<'_>>,
+    porosity: Option<PorosityView<'_>>,
+    artificial: Option<ArtificialStressView>,
     materials: &[SphMaterial],
     cfg: &RhsConfig,
 ) -> Result<Derivatives, NeighbourError> {
@@ -137,13 +189,35 @@ pub fn evaluate_with_stress(
             .collect(),
     };
 
-    let (mut pressure, sound): (Vec<f64>, Vec<f64>) = (0..n)
+    let (mut pressure, mut sound): (Vec<f64>, Vec<f64>) = (0..n)
         .into_par_iter()
         .map(|i| {
             materials[state.material[i] as usize]
                 .pressure_sound_speed(density[i], state.internal_energy_jkg[i])
         })
         .unzip();
+    // Porosity: α projected onto the crush curve at this state, and the porous P and c.
+    let distension: Option<Vec<f64>> = porosity.map(|pv| {
+        (&mut pressure[..], &mut sound[..])
+            .into_par_iter()
+            .enumerate()
+            .map(|(i, (p, c))| match pv.model(state.material[i]) {
+                Some(pa) => {
+                    let eos = &materials[state.material[i] as usize].eos;
+                    let st = pa.update(
+                        pv.distension[i],
+                        density[i],
+                        state.internal_energy_jkg[i],
+                        eos,
+                    );
+                    *p = st.pressure_pa;
+                    *c = st.sound_speed_ms;
+                    st.alpha
+                }
+                None => 1.0,
+            })
+            .collect()
+    });
 
     // Strength: P after the model's tension treatment, S returned onto the yield surface.
     let returned: Option<Vec<Tensor3>> = stress.map(|sv| {
@@ -167,6 +241,21 @@ pub fn evaluate_with_stress(
             .map(|(s, &rho)| {
                 let w = 1.0 / (rho * rho);
                 std::array::from_fn(|a| std::array::from_fn(|b| s[a][b] * w))
+            })
+            .collect()
+    });
+
+    // Artificial stress: R_i from the total stress σ = −P·I + S (tension positive).
+    let artificial = artificial.filter(|a| a.settings.enabled);
+    let r_art: Option<Vec<Tensor3>> = artificial.map(|a| {
+        (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let s = returned.as_ref().map_or(ZERO, |s| s[i]);
+                let sigma: Tensor3 = std::array::from_fn(|r| {
+                    std::array::from_fn(|c| s[r][c] - if r == c { pressure[i] } else { 0.0 })
+                });
+                a.settings.stress_tensor(&sigma, density[i])
             })
             .collect()
     });
@@ -245,6 +334,17 @@ pub fn evaluate_with_stress(
             if continuity_on {
                 d += continuity(pj.m_over_rho, vij, gw);
             }
+            if let (Some(ra), Some(av)) = (&r_art, &artificial) {
+                let (ri, rj) = (&ra[i], &ra[j as usize]);
+                if *ri != ZERO || *rj != ZERO {
+                    let w_dp = k.w(h_bar / av.h_factor, h_bar);
+                    let factor = av.settings.pair_factor(k.w(r, h_bar), w_dp);
+                    let fa = artificial_stress::acceleration(pj.m, factor, ri, rj, gw);
+                    a[0] += fa[0];
+                    a[1] += fa[1];
+                    a[2] += fa[2];
+                }
+            }
             if let Some(sr) = &s_over_rho2 {
                 let (si, sj) = (&sr[i], &sr[j as usize]);
                 let sum: Tensor3 =
@@ -296,6 +396,20 @@ pub fn evaluate_with_stress(
                     if let Some(solid) = &sv.solids[state.material[i] as usize] {
                         let grad_v = corrected_velocity_gradient(&r.grad_raw, &r.m_corr, dim);
                         *sdot = deviatoric_stress_rate(&s_ret[i], &grad_v, solid.shear_modulus_pa);
+                        if let (Some(pv), Some(alpha)) = (&porosity, &distension)
+                            && let Some(pa) = pv.model(state.material[i])
+                        {
+                            let eos = &materials[state.material[i] as usize].eos;
+                            let rate = pa.alpha_rate(
+                                alpha[i],
+                                density[i],
+                                state.internal_energy_jkg[i],
+                                r.density_rate,
+                                r.energy_rate,
+                                eos,
+                            );
+                            *sdot = deviatoric_rate(sdot, &s_ret[i], alpha[i], &rate);
+                        }
                         *du += deviatoric_power_wkg(&s_ret[i], &strain_rate(&grad_v), density[i]);
                     }
                 });
@@ -494,6 +608,90 @@ fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
 mod tests {
     use super::*;
     use crate::sph::kernel::KernelKind;
+
+    /// Two particles of a stretched Murnaghan solid (P < 0), at rest: the artificial-stress
+    /// pair term must be exactly m f_ijⁿ (R_i + R_j)·∇W with R_xx = −ε(−P)/ρ², antisymmetric,
+    /// absent in compression, and a disabled setting must leave every bit unchanged.
+    #[test]
+    fn artificial_stress_pair_term_by_hand() {
+        use crate::sph::eos::{Eos, EquationOfState, Murnaghan};
+        use crate::sph::interactions::ViscosityParams;
+        let k = Kernel::new(KernelKind::CubicSpline, 1);
+        let eos = Eos::Murnaghan(Murnaghan {
+            rho0_kgm3: 2700.0,
+            k0_pa: 26.7e9,
+            n: 5.5,
+            rho_limit: 0.0,
+        });
+        let materials = [SphMaterial {
+            name: "rock".into(),
+            eos: eos.clone(),
+            viscosity: ViscosityParams::default(),
+        }];
+        let cfg = RhsConfig {
+            kernel: k,
+            density_mode: DensityMode::Continuity,
+            max_neighbours: 8,
+        };
+        let (h, r, m) = (0.8, 1.0, 2.0);
+        let x = [[0.0; 3], [r, 0.0, 0.0]];
+        let v = [[0.0; 3]; 2];
+        let settings = ArtificialStress {
+            enabled: true,
+            epsilon: 0.3,
+            exponent: 4.0,
+        };
+        let view = ArtificialStressView {
+            settings,
+            h_factor: 1.2,
+        };
+        for rho in [2600.0, 2800.0] {
+            let state = StateView {
+                position_m: &x,
+                velocity_ms: &v,
+                mass_kg: &[m, m],
+                density_kgm3: &[rho, rho],
+                internal_energy_jkg: &[1.0, 1.0],
+                smoothing_length_m: &[h, h],
+                material: &[0, 0],
+            };
+            let plain = evaluate(&state, &materials, &cfg).unwrap();
+            let off = ArtificialStressView {
+                settings: ArtificialStress {
+                    enabled: false,
+                    ..settings
+                },
+                ..view
+            };
+            let same = evaluate_with_models(&state, None, None, Some(off), &materials, &cfg);
+            assert_eq!(same.unwrap(), plain);
+            let on =
+                evaluate_with_models(&state, None, None, Some(view), &materials, &cfg).unwrap();
+            let p = eos.pressure_sound_speed(rho, 1.0).0;
+            let r_xx = if p < 0.0 {
+                -0.3 * -p / (rho * rho)
+            } else {
+                0.0
+            };
+            let f = (k.w(r, h) / k.w(h / 1.2, h)).powi(4);
+            // ∇_0W_01 points along x_0 − x_1 = −x̂.
+            let expect = -(m * f * 2.0 * r_xx * k.dw_dr(r, h));
+            let d0 = on.acceleration_ms2[0][0] - plain.acceleration_ms2[0][0];
+            let d1 = on.acceleration_ms2[1][0] - plain.acceleration_ms2[1][0];
+            assert!(
+                (d0 - expect).abs() <= 1e-12 * expect.abs().max(1e-300),
+                "{d0} {expect}"
+            );
+            assert!((d0 + d1).abs() <= 1e-12 * d0.abs().max(1e-300));
+            if p < 0.0 {
+                // Tension: R < 0 and dW/dr < 0, so particle 0 (left) is pushed towards −x,
+                // away from particle 1 (the repulsion that counters clumping).
+                assert!(d0 < 0.0, "{d0}");
+            } else {
+                assert_eq!(d0, 0.0);
+            }
+        }
+    }
 
     /// G_raw and M of particle `i` of a cloud, as the pair loop sums them.
     fn sums(x: &[[f64; 3]], v: &[[f64; 3]], i: usize, h: f64, k: &Kernel) -> (Tensor3, Tensor3) {

@@ -12,13 +12,15 @@
 
 use rayon::prelude::*;
 
+use super::artificial_stress::ArtificialStress;
 use super::derivatives::{
-    DensityMode, Derivatives, RhsConfig, StateView, StressView, evaluate_with_stress,
-    limit_and_return,
+    ArtificialStressView, DensityMode, Derivatives, PorosityView, RhsConfig, StateView, StressView,
+    evaluate_with_models, limit_and_return,
 };
 use super::material_table::{SolidMaterial, SphMaterial};
 use super::neighbours::NeighbourError;
-use super::particles::Particles;
+use super::particles::{DISTENSION_FIELD, Particles};
+use super::porosity::PAlpha;
 use super::strength::tensor::Tensor3;
 
 /// Time-step control (`[time_step]` in a scenario).
@@ -128,6 +130,14 @@ pub enum SolverError {
         /// Materials in the run.
         materials: usize,
     },
+    /// The porosity table does not have one entry per material.
+    #[error("porosity table has {porosity} entries for {materials} materials")]
+    PorosityTable {
+        /// Entries in the porosity table.
+        porosity: usize,
+        /// Materials in the run.
+        materials: usize,
+    },
     /// Neighbour search failed.
     #[error("step {step}, t = {time_s:e} s: {source}")]
     Neighbours {
@@ -188,6 +198,12 @@ pub struct Simulation {
     pub step: u64,
     /// Strength per material index (`None`: fluid). Empty, or all `None`, for hydrodynamics.
     pub solids: Vec<Option<SolidMaterial>>,
+    /// P-α porosity per material index (`None`: dense). Empty, or all `None`, for dense runs.
+    /// The distension α of each particle is the model field [`DISTENSION_FIELD`].
+    pub porosity: Vec<Option<PAlpha>>,
+    /// Artificial stress (Monaghan 2000) as a pair term in the momentum equation; disabled by
+    /// default, and then the arithmetic is the one without it.
+    pub artificial_stress: ArtificialStress,
     /// Prescribed-velocity particles (driven boundaries, element tests): where `true`, the
     /// particle keeps its velocity and moves ballistically; the forces on it are still
     /// evaluated (the reaction, in the derivatives). Empty (the default) means none. It is run
@@ -211,14 +227,43 @@ impl Simulation {
     /// empty) carry deviatoric stress. The initial S is read from the particles' stress fields
     /// (zero when absent) and returned onto the yield surface.
     pub fn with_solids(
+        particles: Particles,
+        materials: Vec<SphMaterial>,
+        solids: Vec<Option<SolidMaterial>>,
+        config: SolverConfig,
+    ) -> Result<Self, SolverError> {
+        Self::with_models(
+            particles,
+            materials,
+            solids,
+            Vec::new(),
+            ArtificialStress::default(),
+            config,
+        )
+    }
+
+    /// [`Simulation::with_solids`] with P-α porosity for the materials with an entry in
+    /// `porosity` (one per material, or empty). Without a [`DISTENSION_FIELD`] in the
+    /// particles, α starts at the model's α0 (1 for dense materials); a given field is kept
+    /// (values below 1 are raised to 1). The initial α is then projected onto the crush curve.
+    /// `artificial_stress` adds the Monaghan (2000) pair term when enabled.
+    pub fn with_models(
         mut particles: Particles,
         materials: Vec<SphMaterial>,
         solids: Vec<Option<SolidMaterial>>,
+        porosity: Vec<Option<PAlpha>>,
+        artificial_stress: ArtificialStress,
         config: SolverConfig,
     ) -> Result<Self, SolverError> {
         if !solids.is_empty() && solids.len() != materials.len() {
             return Err(SolverError::SolidTable {
                 solids: solids.len(),
+                materials: materials.len(),
+            });
+        }
+        if !porosity.is_empty() && porosity.len() != materials.len() {
+            return Err(SolverError::PorosityTable {
+                porosity: porosity.len(),
                 materials: materials.len(),
             });
         }
@@ -230,6 +275,8 @@ impl Simulation {
             time_s: 0.0,
             step: 0,
             solids,
+            porosity,
+            artificial_stress,
             fixed_velocity: Vec::new(),
             derivatives: Derivatives::default(),
         };
@@ -237,6 +284,7 @@ impl Simulation {
             let s = sim.particles.deviatoric_stress();
             sim.particles.set_deviatoric_stress(&s);
         }
+        sim.init_distension();
         let d = sim.evaluate_at_current()?;
         if config.rhs.density_mode == DensityMode::Summation {
             sim.particles.density_kgm3.clone_from(&d.density_kgm3);
@@ -257,6 +305,8 @@ impl Simulation {
         time_s: f64,
         step: u64,
         derivatives: Derivatives,
+        porosity: Vec<Option<PAlpha>>,
+        artificial_stress: ArtificialStress,
     ) -> Self {
         let mut derivatives = derivatives;
         // A checkpoint without stress rates (written before a material had strength) resumes
@@ -264,16 +314,74 @@ impl Simulation {
         if solids.iter().any(Option::is_some) && derivatives.stress_rate.len() != particles.len() {
             derivatives.stress_rate = vec![[[0.0; 3]; 3]; particles.len()];
         }
-        Simulation {
+        let mut sim = Simulation {
             particles,
             materials,
             config,
             time_s,
             step,
             solids,
+            porosity,
+            artificial_stress,
             fixed_velocity: Vec::new(),
             derivatives,
+        };
+        // A checkpoint of the same run carries α; one without it starts from α0.
+        sim.init_distension();
+        sim
+    }
+
+    /// With porosity: registers [`DISTENSION_FIELD`] at α0 (1 for dense materials) when the
+    /// particles lack it, else raises given values below 1 to 1.
+    fn init_distension(&mut self) {
+        if !self.has_porosity() {
+            return;
         }
+        let given = self.particles.field(DISTENSION_FIELD).is_some();
+        let models = &self.porosity;
+        let p = &mut self.particles;
+        let alpha0: Vec<f64> = p
+            .material
+            .iter()
+            .map(|&m| {
+                models
+                    .get(m as usize)
+                    .and_then(Option::as_ref)
+                    .map_or(1.0, |pa| pa.alpha0)
+            })
+            .collect();
+        let alpha = p.field_mut(DISTENSION_FIELD);
+        for (a, a0) in alpha.iter_mut().zip(alpha0) {
+            *a = if given { a.max(1.0) } else { a0 };
+        }
+    }
+
+    /// True when some material has P-α porosity.
+    pub fn has_porosity(&self) -> bool {
+        self.porosity.iter().any(Option::is_some)
+    }
+
+    /// The porosity inputs of an evaluation with distension `alpha` (`None` for dense runs).
+    fn porosity_view<'a>(&'a self, alpha: &'a [f64]) -> Option<PorosityView<'a>> {
+        self.has_porosity().then_some(PorosityView {
+            distension: alpha,
+            models: &self.porosity,
+        })
+    }
+
+    /// The artificial-stress inputs of an evaluation (`None` when disabled).
+    fn artificial_view(&self) -> Option<ArtificialStressView> {
+        self.artificial_stress
+            .enabled
+            .then_some(ArtificialStressView {
+                settings: self.artificial_stress,
+                h_factor: self.config.h_factor,
+            })
+    }
+
+    /// The stored distension (empty when the run has no porosity).
+    fn distension(&self) -> &[f64] {
+        self.particles.field(DISTENSION_FIELD).unwrap_or(&[])
     }
 
     /// True when some material carries deviatoric stress.
@@ -307,12 +415,20 @@ impl Simulation {
             deviatoric_stress_pa: s,
             solids: &self.solids,
         });
-        evaluate_with_stress(&view, stress, &self.materials, &self.config.rhs).map_err(|source| {
-            SolverError::Neighbours {
-                step: self.step,
-                time_s: self.time_s,
-                source,
-            }
+        let porosity = self.porosity_view(self.distension());
+        let artificial = self.artificial_view();
+        evaluate_with_models(
+            &view,
+            stress,
+            porosity,
+            artificial,
+            &self.materials,
+            &self.config.rhs,
+        )
+        .map_err(|source| SolverError::Neighbours {
+            step: self.step,
+            time_s: self.time_s,
+            source,
         })
     }
 
@@ -483,13 +599,23 @@ impl Simulation {
             deviatoric_stress_pa: s,
             solids: &self.solids,
         });
-        let f1 = evaluate_with_stress(&view, stress, &self.materials, &self.config.rhs).map_err(
-            |source| SolverError::Neighbours {
-                step: self.step,
-                time_s: self.time_s,
-                source,
-            },
-        )?;
+        // Porosity: the evaluation projects α (from the start of the step) onto the crush curve
+        // at the predicted state; the stored α is advanced in `update_eos` after the corrector.
+        let porosity = self.porosity_view(self.distension());
+        let artificial = self.artificial_view();
+        let f1 = evaluate_with_models(
+            &view,
+            stress,
+            porosity,
+            artificial,
+            &self.materials,
+            &self.config.rhs,
+        )
+        .map_err(|source| SolverError::Neighbours {
+            step: self.step,
+            time_s: self.time_s,
+            source,
+        })?;
         drop(v_pred);
         drop(u_pred);
         drop(rho_pred);
@@ -554,8 +680,16 @@ impl Simulation {
     /// step √J2 ≤ Y(P, D) holds for the stored S and P).
     fn update_eos(&mut self) {
         let strength = self.has_strength();
+        let porous = self.has_porosity();
         let p = &mut self.particles;
         let mats = &self.materials;
+        let mut alpha = if porous {
+            p.field(DISTENSION_FIELD)
+                .map(<[f64]>::to_vec)
+                .unwrap_or_default()
+        } else {
+            Vec::new()
+        };
         let (rho, u, mat) = (&p.density_kgm3, &p.internal_energy_jkg, &p.material);
         (&mut p.pressure_pa[..], &mut p.sound_speed_ms[..])
             .into_par_iter()
@@ -565,6 +699,30 @@ impl Simulation {
                 *pr = pp;
                 *c = cc;
             });
+        if porous {
+            // α ← min(α, α_crush(P_s(αρ, u)/α)) at the corrected state: compaction only.
+            let models = &self.porosity;
+            (
+                &mut p.pressure_pa[..],
+                &mut p.sound_speed_ms[..],
+                &mut alpha[..],
+            )
+                .into_par_iter()
+                .enumerate()
+                .for_each(|(i, (pr, c, a))| {
+                    if let Some(pa) = models.get(mat[i] as usize).and_then(Option::as_ref) {
+                        let st = pa.update(*a, rho[i], u[i], &mats[mat[i] as usize].eos);
+                        (*pr, *c, *a) = (st.pressure_pa, st.sound_speed_ms, st.alpha);
+                    }
+                });
+            if let Some(f) = p
+                .model_fields
+                .iter_mut()
+                .find(|f| f.name == DISTENSION_FIELD)
+            {
+                f.values = alpha;
+            }
+        }
         if !strength {
             return;
         }

@@ -15,6 +15,9 @@ pub const STRESS_FIELDS: [&str; 6] = [
     "stress_yz",
 ];
 
+/// Model-field name of the P-α distension α = ρ_s/ρ ≥ 1 (physics.md §4).
+pub const DISTENSION_FIELD: &str = "distension";
+
 /// (row, column) of each [`STRESS_FIELDS`] entry.
 const STRESS_COMPONENTS: [(usize, usize); 6] = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)];
 

@@ -287,16 +287,20 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
                 ck.time_s,
                 ck.step,
                 ck.derivatives,
+                setup.porosity,
+                setup.artificial_stress,
             );
             (sim, ck.next_output)
         }
         None => {
             let initial = setup.particles.clone();
             let materials = setup.materials.clone();
-            let sim = match Simulation::with_solids(
+            let sim = match Simulation::with_models(
                 setup.particles,
                 setup.materials,
                 setup.solids,
+                setup.porosity,
+                setup.artificial_stress,
                 setup.solver,
             ) {
                 Ok(sim) => sim,

@@ -15,6 +15,7 @@ use serde::{Deserialize, Serialize};
 pub use generators::{BlastSpec, LatticeSpec, Region, ShockTubeSpec, TubeState};
 pub use particle_file::{FileSpec, read_particle_file};
 
+use super::artificial_stress::ArtificialStress;
 use super::derivatives::{DensityMode, RhsConfig};
 use super::eos::Eos;
 use super::integrator::{SolverConfig, TimeStepConfig, h_factor_for_neighbours};
@@ -23,6 +24,7 @@ use super::kernel::{Kernel, KernelKind};
 use super::material::{Material, SolidParams};
 use super::material_table::{SolidMaterial, SphMaterial};
 use super::particles::Particles;
+use super::porosity::PAlpha;
 
 /// Snapshot file format.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -105,6 +107,9 @@ pub struct SphSection {
     pub h_min_factor: f64,
     /// h never exceeds this multiple of the largest initial h.
     pub h_max_factor: f64,
+    /// Artificial stress against the tensile instability (`{ enabled = true, epsilon = 0.3,
+    /// exponent = 4 }`; off by default).
+    pub artificial_stress: ArtificialStress,
 }
 
 impl Default for SphSection {
@@ -116,6 +121,7 @@ impl Default for SphSection {
             max_neighbours: 512,
             h_min_factor: 0.1,
             h_max_factor: 10.0,
+            artificial_stress: ArtificialStress::default(),
         }
     }
 }
@@ -240,6 +246,10 @@ pub struct Setup {
     pub solver: SolverConfig,
     /// Strength per material index (`None`: fluid); all `None` in a hydrodynamic run.
     pub solids: Vec<Option<SolidMaterial>>,
+    /// P-α porosity per material index (`None`: dense matrix).
+    pub porosity: Vec<Option<PAlpha>>,
+    /// Artificial-stress settings of `[sph]` (disabled by default).
+    pub artificial_stress: ArtificialStress,
 }
 
 impl Scenario {
@@ -301,6 +311,10 @@ impl Scenario {
         }
         positive("sph.h_min_factor", self.sph.h_min_factor)?;
         positive("sph.h_max_factor", self.sph.h_max_factor)?;
+        self.sph
+            .artificial_stress
+            .validate()
+            .map_err(|e| bad("sph.artificial_stress", e.to_string()))?;
         if self.sph.h_min_factor > 1.0 || self.sph.h_max_factor < 1.0 {
             return Err(bad(
                 "sph.h_min_factor",
@@ -354,20 +368,15 @@ impl Scenario {
                 solid
                     .validate()
                     .map_err(|e| bad(&format!("{key}.solid"), e.to_string()))?;
-                // Porosity and fracture have model files but are not yet integrated: refuse
-                // them rather than run a porous or brittle material as a dense, intact one.
-                for (present, model) in [
-                    (solid.porosity.is_some(), "porosity"),
-                    (solid.fracture.is_some(), "fracture"),
-                ] {
-                    if present {
-                        return Err(bad(
-                            &format!("{key}.solid.{model}"),
-                            "is not yet coupled to the solver (only shear_modulus_pa, \
-                             strength and initial_damage act); use a material without it"
-                                .into(),
-                        ));
-                    }
+                // Fracture has a model file but is not yet integrated: refuse it rather than
+                // run a brittle material as an intact one.
+                if solid.fracture.is_some() {
+                    return Err(bad(
+                        &format!("{key}.solid.fracture"),
+                        "is not yet coupled to the solver (only shear_modulus_pa, strength, \
+                         porosity and initial_damage act); use a material without it"
+                            .into(),
+                    ));
                 }
             }
             if let Some(eos) = &m.eos {
@@ -428,6 +437,7 @@ impl Scenario {
         let names: Vec<&String> = self.materials.keys().collect();
         let mut materials = Vec::with_capacity(names.len());
         let mut solids = Vec::with_capacity(names.len());
+        let mut porosity = Vec::with_capacity(names.len());
         for (name, spec) in &self.materials {
             let library = spec
                 .library
@@ -445,6 +455,7 @@ impl Scenario {
                 .as_ref()
                 .or_else(|| library.as_ref().and_then(|m| m.solid()));
             solids.push(solid.and_then(SolidMaterial::from_params));
+            porosity.push(solid.and_then(|s| s.porosity));
             let eos = match (&spec.eos, library) {
                 (Some(e), _) => e.clone(),
                 (None, Some(lib)) => lib.eos,
@@ -520,6 +531,8 @@ impl Scenario {
             materials,
             solver,
             solids,
+            porosity,
+            artificial_stress: self.sph.artificial_stress,
         })
     }
 }
@@ -690,13 +703,44 @@ internal_energy_jkg = 0.0
         assert!(setup.solids[1].is_none());
         let rock = setup.solids[2].as_ref().expect("inline strength");
         assert_eq!(rock.shear_modulus_pa, 22.7e9);
-        // A built-in with porosity is refused, naming the key.
+        assert!(setup.porosity.iter().all(Option::is_none));
+        assert!(!setup.artificial_stress.enabled);
+        // `[sph] artificial_stress` switches the pair term on; a bad ε names the key.
+        let art = text.replace(
+            "[materials.rock]",
+            "[sph]\nartificial_stress = { enabled = true, epsilon = 0.2 }\n\n[materials.rock]",
+        );
+        let a = Scenario::from_toml(&art, path)
+            .unwrap()
+            .build(path, Path::new("."))
+            .unwrap()
+            .artificial_stress;
+        assert!(a.enabled && a.epsilon == 0.2 && a.exponent == 4.0, "{a:?}");
+        let e = Scenario::from_toml(&art.replace("0.2", "-1.0"), path)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("sph.artificial_stress") && e.contains("epsilon"),
+            "{e}"
+        );
+        // A built-in with porosity is accepted and carries its P-α model.
         let porous = text.replace(
             "library = \"aluminium-projectile\"",
             "library = \"regolith-matrix\"",
         );
-        let e = Scenario::from_toml(&porous, path).unwrap_err().to_string();
-        assert!(e.contains("materials.al.solid.porosity"), "{e}");
+        let setup = Scenario::from_toml(&porous, path)
+            .unwrap()
+            .build(path, Path::new("."))
+            .unwrap();
+        let pa = setup.porosity[0].expect("regolith porosity");
+        assert!((pa.alpha0 - 1.0 / 0.6).abs() < 1e-12);
+        // A built-in with fracture is refused, naming the key.
+        let brittle = text.replace(
+            "library = \"aluminium-projectile\"",
+            "library = \"boulder-rock\"",
+        );
+        let e = Scenario::from_toml(&brittle, path).unwrap_err().to_string();
+        assert!(e.contains("materials.al.solid.fracture"), "{e}");
         // A bad solid parameter names the key.
         let bad = text.replace("shear_modulus_pa = 22.7e9", "shear_modulus_pa = -1.0");
         let e = Scenario::from_toml(&bad, path).unwrap_err().to_string();
