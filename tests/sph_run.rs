@@ -1,11 +1,14 @@
 //! End-to-end behaviour of `ejecta simulate`: files written, bit-identical resume, thread-count
 //! independence, clear failures.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use common::{in_pool, last_snapshot, opts};
 use ejecta::sph::io::checkpoint;
-use ejecta::sph::run::{RunOptions, run};
+use ejecta::sph::run::run;
 
 /// A small 3D blast (1 000 particles, ~60 steps) exercising every part of the step.
 const BLAST: &str = r#"
@@ -42,35 +45,6 @@ fn write_scenario(dir: &Path, text: &str) -> PathBuf {
     let p = dir.join("scenario.toml");
     std::fs::write(&p, text).unwrap();
     p
-}
-
-fn opts(out: &Path, resume: bool) -> RunOptions {
-    RunOptions {
-        out_dir: out.to_path_buf(),
-        resume,
-        format: None,
-        progress: false,
-        threads: 1,
-    }
-}
-
-fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap()
-        .install(f)
-}
-
-fn last_snapshot(out: &Path) -> (PathBuf, Vec<u8>) {
-    let mut snaps: Vec<PathBuf> = std::fs::read_dir(out.join("snapshots"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    snaps.sort();
-    let last = snaps.pop().unwrap();
-    let bytes = std::fs::read(&last).unwrap();
-    (last, bytes)
 }
 
 #[test]

@@ -2,10 +2,13 @@
 //! deviatoric stress is state (snapshot columns, checkpoints), a resumed run equals the
 //! uninterrupted one bit for bit, and 1 and 2 threads agree exactly.
 
-use std::path::{Path, PathBuf};
+mod common;
 
+use std::path::Path;
+
+use common::{in_pool, last_snapshot, opts};
 use ejecta::sph::io::checkpoint;
-use ejecta::sph::run::{RunOptions, run};
+use ejecta::sph::run::run;
 
 const BLOCKS: &str = r#"
 [run]
@@ -41,35 +44,6 @@ density_kgm3 = 2860.0
 internal_energy_jkg = 1e5
 velocity_ms = [-10, 0, 0]
 "#;
-
-fn opts(out: &Path, resume: bool) -> RunOptions {
-    RunOptions {
-        out_dir: out.to_path_buf(),
-        resume,
-        format: None,
-        progress: false,
-        threads: 1,
-    }
-}
-
-fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap()
-        .install(f)
-}
-
-fn last_snapshot(out: &Path) -> (PathBuf, Vec<u8>) {
-    let mut snaps: Vec<PathBuf> = std::fs::read_dir(out.join("snapshots"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    snaps.sort();
-    let last = snaps.pop().unwrap();
-    let bytes = std::fs::read(&last).unwrap();
-    (last, bytes)
-}
 
 #[test]
 fn stress_is_state_resume_is_bit_identical_and_threads_agree() {

@@ -2,8 +2,10 @@
 
 #![allow(dead_code)] // each test binary uses a different subset
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+
+use ejecta::sph::run::RunOptions;
 
 /// Runs the `ejecta` binary with `args` in `dir`.
 pub fn ejecta(dir: &Path, args: &[&str]) -> Output {
@@ -113,4 +115,36 @@ pub fn dart_like_table(n: usize, seed: u64) -> String {
         ));
     }
     s
+}
+
+/// Options of a quiet single-threaded SPH run into `out`.
+pub fn opts(out: &Path, resume: bool) -> RunOptions {
+    RunOptions {
+        out_dir: out.to_path_buf(),
+        resume,
+        format: None,
+        progress: false,
+        threads: 1,
+    }
+}
+
+/// Runs `f` in a rayon pool of `threads` workers.
+pub fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(f)
+}
+
+/// Path and bytes of the last snapshot a run wrote into `out`.
+pub fn last_snapshot(out: &Path) -> (PathBuf, Vec<u8>) {
+    let mut snaps: Vec<PathBuf> = std::fs::read_dir(out.join("snapshots"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    snaps.sort();
+    let last = snaps.pop().unwrap();
+    let bytes = std::fs::read(&last).unwrap();
+    (last, bytes)
 }
