@@ -11,6 +11,8 @@ use std::time::Instant;
 
 use sha2::{Digest, Sha256};
 
+use crate::provenance::hex;
+
 use super::conservation::Conserved;
 use super::integrator::{Limiter, Simulation, SolverError, TimeStepLimit};
 use super::io::{checkpoint, csv, material_names, push_number, vtu, write_atomic};
@@ -101,13 +103,6 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
         path: path.to_path_buf(),
         source,
     }
-}
-
-fn hex(bytes: &[u8]) -> String {
-    bytes.iter().fold(String::new(), |mut s, b| {
-        let _ = write!(s, "{b:02x}");
-        s
-    })
 }
 
 /// Header of `log.csv`.
