@@ -411,14 +411,24 @@ impl Simulation {
             material: &p.material,
         };
         let s = self.has_strength().then(|| p.deviatoric_stress());
-        let stress = s.as_ref().map(|s| StressView {
+        self.evaluate_state(&view, s.as_deref())
+    }
+
+    /// The right-hand side at `view` with trial deviatoric stresses `stress` (when any material has
+    /// strength), using the stored distension, this run's models and its error context.
+    fn evaluate_state(
+        &self,
+        view: &StateView<'_>,
+        stress: Option<&[Tensor3]>,
+    ) -> Result<Derivatives, SolverError> {
+        let stress = stress.map(|s| StressView {
             deviatoric_stress_pa: s,
             solids: &self.solids,
         });
         let porosity = self.porosity_view(self.distension());
         let artificial = self.artificial_view();
         evaluate_with_models(
-            &view,
+            view,
             stress,
             porosity,
             artificial,
@@ -595,27 +605,9 @@ impl Simulation {
                 })
                 .collect()
         });
-        let stress = s_pred.as_ref().map(|s| StressView {
-            deviatoric_stress_pa: s,
-            solids: &self.solids,
-        });
         // Porosity: the evaluation projects α (from the start of the step) onto the crush curve
         // at the predicted state; the stored α is advanced in `update_eos` after the corrector.
-        let porosity = self.porosity_view(self.distension());
-        let artificial = self.artificial_view();
-        let f1 = evaluate_with_models(
-            &view,
-            stress,
-            porosity,
-            artificial,
-            &self.materials,
-            &self.config.rhs,
-        )
-        .map_err(|source| SolverError::Neighbours {
-            step: self.step,
-            time_s: self.time_s,
-            source,
-        })?;
+        let f1 = self.evaluate_state(&view, s_pred.as_deref())?;
         drop(v_pred);
         drop(u_pred);
         drop(rho_pred);
