@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use ejecta::sph::exact::{GasState, RiemannSolution};
+use ejecta::sph::exact::RiemannSolution;
 use ejecta::sph::integrator::Simulation;
 use ejecta::sph::scenario::Scenario;
 
@@ -56,23 +56,6 @@ fn run(particles_left: usize, extra: &str) -> Vec<(f64, f64, f64, f64)> {
     rows
 }
 
-fn exact() -> RiemannSolution {
-    RiemannSolution::solve(
-        GasState {
-            density: 1.0,
-            velocity: 0.0,
-            pressure: 1.0,
-        },
-        GasState {
-            density: 0.125,
-            velocity: 0.0,
-            pressure: 0.1,
-        },
-        1.4,
-    )
-    .unwrap()
-}
-
 /// L1 norm of ρ − ρ_exact over [0, 1] (trapezoid over particles, which sample the line).
 fn l1_density(rows: &[(f64, f64, f64, f64)], ex: &RiemannSolution) -> f64 {
     let pts: Vec<(f64, f64)> = rows
@@ -108,7 +91,7 @@ fn crossing(rows: &[(f64, f64, f64, f64)], level: f64, lo: f64, hi: f64) -> f64 
 /// 0.14 × 0.017 ≈ 2.4·10⁻³).
 #[test]
 fn sod_matches_exact_riemann_solution() {
-    let ex = exact();
+    let ex = RiemannSolution::sod();
     let extra = "density = \"summation\"";
     let l1: Vec<f64> = [200, 400]
         .iter()

@@ -39,6 +39,25 @@ pub struct RiemannSolution {
 }
 
 impl RiemannSolution {
+    /// The standard Sod (1978) shock tube: (ρ, u, P) = (1, 0, 1) left of (0.125, 0, 0.1), γ = 1.4
+    /// (validation.md §1).
+    pub fn sod() -> Self {
+        Self::solve(
+            GasState {
+                density: 1.0,
+                velocity: 0.0,
+                pressure: 1.0,
+            },
+            GasState {
+                density: 0.125,
+                velocity: 0.0,
+                pressure: 0.1,
+            },
+            1.4,
+        )
+        .expect("the Sod states are a valid Riemann problem")
+    }
+
     /// Solves for p*, u* by Newton iteration on the pressure function.
     pub fn solve(left: GasState, right: GasState, gamma: f64) -> Result<Self, RiemannError> {
         if gamma.is_nan() || gamma <= 1.0 {
@@ -213,27 +232,10 @@ fn pressure_function(p: f64, s: GasState, g: f64) -> (f64, f64) {
 mod tests {
     use super::*;
 
-    fn sod() -> RiemannSolution {
-        RiemannSolution::solve(
-            GasState {
-                density: 1.0,
-                velocity: 0.0,
-                pressure: 1.0,
-            },
-            GasState {
-                density: 0.125,
-                velocity: 0.0,
-                pressure: 0.1,
-            },
-            1.4,
-        )
-        .unwrap()
-    }
-
     #[test]
     fn sod_matches_reference_values() {
         // validation.md §1 (derived there with an exact solver; 5 significant digits).
-        let s = sod();
+        let s = RiemannSolution::sod();
         assert!((s.p_star - 0.30313).abs() < 1e-5, "{}", s.p_star);
         assert!((s.u_star - 0.92745).abs() < 1e-5);
         assert!((s.star_density(true) - 0.42632).abs() < 1e-5);
@@ -249,7 +251,7 @@ mod tests {
 
     #[test]
     fn sampling_is_continuous_across_the_rarefaction() {
-        let s = sod();
+        let s = RiemannSolution::sod();
         let (head, tail) = s.left_rarefaction_speeds().unwrap();
         let eps = 1e-9;
         for xi in [head, tail] {
