@@ -110,44 +110,47 @@ fn train_writes_model_loo_table_and_figure_and_predict_matches_library() {
         .collect();
     let at: Vec<&str> = row.lines().nth(1).unwrap().split(',').collect();
     assert_eq!(&at[5..], &second[5..]);
-    let err = fails(&ejecta(
-        d,
-        &["predict", "--model", "model.json", "--at", "cohesion_pa=10"],
-    ));
-    assert!(err.contains("missing input"), "{err}");
-    let err = fails(&ejecta(
-        d,
-        &[
-            "predict",
-            "--model",
-            "model.json",
-            "--points",
-            "points.csv",
-            "--out",
-            "points.csv",
-        ],
-    ));
-    assert!(err.contains("is also an input"), "{err}");
-    let err = fails(&ejecta(
-        d,
-        &["train", "--runs", "runs.csv", "--out", "runs.csv"],
-    ));
-    assert!(err.contains("is also an input"), "{err}");
-    let err = fails(&ejecta(
-        d,
-        &[
-            "train",
-            "--runs",
-            "runs.csv",
-            "--out",
-            "m2.json",
-            "--transform",
-            "beta=log",
-            "--transform",
-            "beta=identity",
-        ],
-    ));
-    assert!(err.contains("given twice"), "{err}");
+    // Bad requests: each fails cleanly with a message saying why.
+    let cases: [(&[&str], &str); 4] = [
+        (
+            &["predict", "--model", "model.json", "--at", "cohesion_pa=10"],
+            "missing input",
+        ),
+        (
+            &[
+                "predict",
+                "--model",
+                "model.json",
+                "--points",
+                "points.csv",
+                "--out",
+                "points.csv",
+            ],
+            "is also an input",
+        ),
+        (
+            &["train", "--runs", "runs.csv", "--out", "runs.csv"],
+            "is also an input",
+        ),
+        (
+            &[
+                "train",
+                "--runs",
+                "runs.csv",
+                "--out",
+                "m2.json",
+                "--transform",
+                "beta=log",
+                "--transform",
+                "beta=identity",
+            ],
+            "given twice",
+        ),
+    ];
+    for (args, want) in cases {
+        let err = fails(&ejecta(d, args));
+        assert!(err.contains(want), "{args:?}: want `{want}` in:\n{err}");
+    }
     assert!(!d.join("m2.json").exists());
 }
 
