@@ -7,6 +7,7 @@
 pub mod campaign;
 pub mod cli;
 pub mod diagnostics;
+pub mod impact;
 pub mod invert;
 pub mod plot;
 pub mod provenance;

@@ -399,7 +399,7 @@ fn malformed_campaign_files_give_clear_errors() {
     let dir = setup(60, 4);
     let d = dir.path();
     let good = campaign(4, 11, "maximin-lhs");
-    let cases: [(String, &[&str]); 6] = [
+    let cases: [(String, &[&str]); 10] = [
         (
             good.replace("seed = 11", "seed = 11\nrunz = 3"),
             &["bad.toml", "line 4", "runz"],
@@ -427,6 +427,38 @@ fn malformed_campaign_files_give_clear_errors() {
             &["bad.toml", "outputz"],
         ),
         (good.replace("tube.toml", "missing.toml"), &["missing.toml"]),
+        // An integer key of the scenario cannot take the design's real values.
+        (
+            good.replace(
+                "initial[0].left.internal_energy_jkg",
+                "initial[0].particles_left",
+            ),
+            &[
+                "bad.toml:13: key `parameters.u_left.key`",
+                "`initial[0].particles_left`",
+                "reads it as an integer",
+            ],
+        ),
+        // Output key paths into the conservation diagnostics and the settings are known before
+        // any run.
+        (
+            good.replace(
+                "\"run.last.kinetic_energy_j\"",
+                "\"run.last.kinetic_energy\"",
+            ),
+            &[
+                "bad.toml:20: key `outputs.kinetic_energy_j`",
+                "`run.last` has no key `kinetic_energy`",
+            ],
+        ),
+        (
+            good.replace("\"run.last.kinetic_energy_j\"", "\"run.last\""),
+            &["bad.toml:20: key `outputs.kinetic_energy_j`", "a table"],
+        ),
+        (
+            good.replace("\"run.steps\"", "\"settings.run.end_tim_s\""),
+            &["bad.toml:21: key `outputs.steps`", "no key `end_tim_s`"],
+        ),
     ];
     for (text, wants) in cases {
         std::fs::write(d.join("bad.toml"), &text).unwrap();
@@ -455,4 +487,110 @@ fn malformed_campaign_files_give_clear_errors() {
         d,
         &["campaign", "plan", "campaign.toml", "--out", "p"],
     ));
+}
+
+#[test]
+fn a_corrupt_summary_is_a_failed_run_naming_the_file() {
+    let dir = setup(60, 3);
+    let d = dir.path();
+    let reference = plan_run_collect(d, "c");
+    std::fs::write(d.join("c/runs/0001/summary.toml"), "[run\nsteps = ").unwrap();
+    std::fs::write(d.join("c/runs/0002/summary.toml"), "x = 1\n").unwrap();
+    let out = ejecta(d, &["campaign", "collect", "c", "--out", "t.csv"]);
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    ok(&out);
+    assert!(stderr.contains("(1 ok, 2 failed, 0 pending)"), "{stderr}");
+    let (header, rows) = read_table(&d.join("t.csv"));
+    let (st, err) = (col(&header, "status"), col(&header, "error"));
+    assert_eq!(rows[0][st], "ok");
+    for (i, why) in [(1, "TOML parse error"), (2, "not a run report")] {
+        assert_eq!(rows[i][st], "failed");
+        let e = &rows[i][err];
+        assert!(
+            e.contains(&format!("corrupt c/runs/000{i}/summary.toml: ")) && e.contains(why),
+            "{e}"
+        );
+        assert!(!e.contains('\n'), "{e}");
+    }
+
+    // Not rerun unless asked; a rerun keeps the bad file aside and gives the original results.
+    let out = ejecta(d, &["campaign", "run", "c"]);
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(
+        stderr.contains(
+            "1 finished before, 0 finished now (0 resumed), 0 failed now, 2 failed before"
+        ),
+        "{stderr}"
+    );
+    ok(&ejecta(
+        d,
+        &["campaign", "run", "c", "--retry-failed", "--quiet"],
+    ));
+    assert_eq!(
+        std::fs::read_to_string(d.join("c/runs/0002/summary.toml.corrupt")).unwrap(),
+        "x = 1\n"
+    );
+    ok(&ejecta(d, &["campaign", "collect", "c", "--out", "t.csv"]));
+    assert_eq!(comparable(&d.join("t.csv")), comparable(&reference));
+}
+
+#[test]
+fn an_output_key_missing_from_the_summary_stops_the_campaign_at_its_first_run() {
+    let dir = setup(60, 4);
+    let d = dir.path();
+    let text = campaign(4, 11, "maximin-lhs").replace("\"run.steps\"", "\"run.stepz\"");
+    std::fs::write(d.join("typo.toml"), text).unwrap();
+    // `run.steps` is not known before a run has finished, so the plan accepts it. The error
+    // names the campaign folder's copy (one comment line longer), the one the runs read.
+    ok(&ejecta(d, &["campaign", "plan", "typo.toml", "--out", "c"]));
+    let stderr = fails(&ejecta(
+        d,
+        &["campaign", "run", "c", "--jobs", "1", "--quiet"],
+    ));
+    assert!(
+        stderr.contains("key path `run.stepz`")
+            && stderr.contains("output `steps`")
+            && stderr.contains("c/campaign.toml:22")
+            && stderr.contains("`run` has no key `stepz`")
+            && stderr.contains("the run finished and is kept"),
+        "{stderr}"
+    );
+    let finished = (0..4)
+        .filter(|i| d.join(format!("c/runs/000{i}/summary.toml")).exists())
+        .count();
+    assert_eq!(finished, 1, "the campaign went on after the first run");
+
+    // Fixed in the campaign folder's copy, the campaign carries on and collects.
+    let copy = d.join("c/campaign.toml");
+    let fixed = std::fs::read_to_string(&copy)
+        .unwrap()
+        .replace("run.stepz", "run.steps");
+    std::fs::write(&copy, fixed).unwrap();
+    ok(&ejecta(d, &["campaign", "run", "c", "--quiet"]));
+    ok(&ejecta(d, &["campaign", "collect", "c", "--out", "t.csv"]));
+    let (header, rows) = read_table(&d.join("t.csv"));
+    assert!(rows.iter().all(|r| r[col(&header, "status")] == "ok"));
+}
+
+#[test]
+fn real_keys_written_as_integers_are_parameters_and_settings_are_outputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // `density_kgm3 = 1` is an integer literal for a real quantity: a valid parameter key.
+    let tube = scenario(60).replace("density_kgm3 = 1.0", "density_kgm3 = 1");
+    assert!(tube.contains("density_kgm3 = 1,"));
+    std::fs::write(d.join("tube.toml"), tube).unwrap();
+    let text = campaign(2, 3, "sobol").replace(
+        "steps = \"run.steps\"",
+        "steps = \"run.steps\"\nend_time_s = \"settings.run.end_time_s\"",
+    );
+    std::fs::write(d.join("campaign.toml"), text).unwrap();
+    let table = plan_run_collect(d, "c");
+    let (header, rows) = read_table(&table);
+    let rho = col(&header, "rho_left");
+    for r in &rows {
+        assert_eq!(r[col(&header, "status")], "ok");
+        assert_eq!(r[col(&header, "end_time_s")], "0.1");
+        assert!((0.5..=2.0).contains(&r[rho].parse::<f64>().unwrap()));
+    }
 }

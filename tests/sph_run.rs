@@ -90,6 +90,191 @@ fn resumed_run_equals_uninterrupted_run_bit_for_bit() {
     let last_b =
         std::fs::read(&checkpoint::list(&resumed.join("checkpoints")).unwrap()[0]).unwrap();
     assert!(last_a == last_b, "final checkpoints differ");
+
+    // The resumed summary reports the run's true t = 0 state, not the step-20 checkpoint's
+    // (the blast starts at rest: all energy internal, none kinetic).
+    assert_eq!(r2.initial, report.initial);
+    assert_eq!(report.initial.kinetic_energy_j, 0.0);
+    let summary_a = summary(&full);
+    let summary_b = summary(&resumed);
+    assert_eq!(summary_a["run"]["initial"], summary_b["run"]["initial"]);
+    assert_eq!(summary_a["run"]["last"], summary_b["run"]["last"]);
+
+    // Resuming a finished run runs nothing and leaves its summary as it was.
+    let before = std::fs::read(full.join("summary.toml")).unwrap();
+    let again = run(&scenario, &opts(&full, true)).unwrap();
+    assert!(again.already_finished);
+    assert_eq!((again.steps, again.time_s), (report.steps, report.time_s));
+    assert_eq!(again.initial, report.initial);
+    assert_eq!(again.last, report.last);
+    assert!(std::fs::read(full.join("summary.toml")).unwrap() == before);
+    // With the summary lost after the final checkpoint, resuming writes it again, correctly.
+    std::fs::remove_file(full.join("summary.toml")).unwrap();
+    let rewritten = run(&scenario, &opts(&full, true)).unwrap();
+    assert!(!rewritten.already_finished);
+    let s = summary(&full);
+    assert_eq!(s["run"]["initial"], summary_a["run"]["initial"]);
+    assert_eq!(s["run"]["steps"], summary_a["run"]["steps"]);
+}
+
+fn summary(out: &Path) -> toml::Table {
+    toml::from_str(&std::fs::read_to_string(out.join("summary.toml")).unwrap()).unwrap()
+}
+
+/// Runs the binary on `scenario` into `out` with `extra` flags; returns (success, stderr).
+fn simulate(scenario: &Path, out: &Path, extra: &[&str]) -> (bool, String) {
+    let output = Command::new(env!("CARGO_BIN_EXE_ejecta"))
+        .args([
+            "simulate",
+            scenario.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ])
+        .args(extra)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    (output.status.success(), stderr)
+}
+
+#[test]
+fn a_folder_with_a_previous_run_is_refused_unless_forced_or_resumed() {
+    let tmp = tempfile::tempdir().unwrap();
+    // Few, quick steps: 0.02 s of the blast, snapshots every 0.01 s (00000…00002).
+    let short = BLAST
+        .replace("end_time_s = 0.08", "end_time_s = 0.02")
+        .replace("interval_s = 0.02", "interval_s = 0.01");
+    let scenario = write_scenario(tmp.path(), &short);
+    let out = tmp.path().join("out");
+    let (ok, err) = simulate(&scenario, &out, &[]);
+    assert!(ok, "{err}");
+    // A previous, longer run left a later snapshot and checkpoint; the user left notes.
+    std::fs::write(out.join("snapshots/00009.csv"), "stale").unwrap();
+    std::fs::write(out.join("checkpoints/0000009999.ckpt"), "stale").unwrap();
+    std::fs::write(out.join("notes.txt"), "mine").unwrap();
+    std::fs::write(out.join("snapshots/plot.png"), "mine").unwrap();
+
+    let (ok, err) = simulate(&scenario, &out, &[]);
+    assert!(!ok);
+    assert!(
+        err.contains("previous run") && err.contains("--force") && err.contains("--resume"),
+        "{err}"
+    );
+    assert!(out.join("snapshots/00009.csv").exists());
+
+    // A scenario error is reported before anything is deleted.
+    let bad = tmp.path().join("bad.toml");
+    std::fs::write(&bad, short.replace("spacing_m", "spacing")).unwrap();
+    let (ok, err) = simulate(&bad, &out, &["--force"]);
+    assert!(!ok && err.contains("spacing"), "{err}");
+    assert!(out.join("snapshots/00009.csv").exists());
+
+    let (ok, err) = simulate(&scenario, &out, &["--force", "--resume"]);
+    assert!(!ok && err.contains("--force"), "{err}");
+
+    let (ok, err) = simulate(&scenario, &out, &["--force"]);
+    assert!(ok, "{err}");
+    assert!(!out.join("snapshots/00009.csv").exists());
+    assert!(!out.join("checkpoints/0000009999.ckpt").exists());
+    assert!(out.join("snapshots/00002.csv").exists());
+    assert!(out.join("summary.toml").exists());
+    assert_eq!(std::fs::read(out.join("notes.txt")).unwrap(), b"mine");
+    assert_eq!(
+        std::fs::read(out.join("snapshots/plot.png")).unwrap(),
+        b"mine"
+    );
+
+    // --resume of the finished run says so and rewrites nothing.
+    let before = std::fs::read(out.join("summary.toml")).unwrap();
+    let output = Command::new(env!("CARGO_BIN_EXE_ejecta"))
+        .args(["simulate", scenario.to_str().unwrap(), "--out"])
+        .arg(&out)
+        .arg("--resume")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        output.status.success() && err.contains("already finished"),
+        "{err}"
+    );
+    assert!(std::fs::read(out.join("summary.toml")).unwrap() == before);
+}
+
+#[test]
+fn scenario_limits_name_their_keys() {
+    use ejecta::sph::scenario::Scenario;
+    let parse = |text: &str| Scenario::from_toml(text, Path::new("s.toml"));
+    assert!(parse(BLAST).is_ok());
+    // 0.08 s / 1e-7 s = 800 000 intervals, 800 001 snapshots.
+    let e = parse(&BLAST.replace("interval_s = 0.02", "interval_s = 1e-7"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("output.interval_s") && e.contains("800001") && e.contains("100000"),
+        "{e}"
+    );
+    // 0.08 / 8e-7 = 100 000 intervals are 100 001 snapshots (t = 0 included): one too many.
+    assert!(parse(&BLAST.replace("interval_s = 0.02", "interval_s = 8.0e-7")).is_err());
+    assert!(parse(&BLAST.replace("interval_s = 0.02", "interval_s = 8.1e-7")).is_ok());
+    let e = parse(&BLAST.replace(
+        "[sph]",
+        "[time_step]\ndt_min_s = 1e-3\ndt_max_s = 1e-4\n\n[sph]",
+    ))
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("time_step.dt_min_s") && e.contains("time_step.dt_max_s"),
+        "{e}"
+    );
+    assert!(
+        parse(&BLAST.replace(
+            "[sph]",
+            "[time_step]\ndt_min_s = 1e-4\ndt_max_s = 1e-4\n\n[sph]"
+        ))
+        .is_ok()
+    );
+    // hdf5 snapshots: accepted with the feature, a clear error naming the key without it.
+    let h5 = parse(&BLAST.replace("format = \"csv\"", "format = \"hdf5\""));
+    if cfg!(feature = "hdf5") {
+        assert!(h5.is_ok());
+    } else {
+        let e = h5.unwrap_err().to_string();
+        assert!(
+            e.contains("output.format") && e.contains("--features hdf5"),
+            "{e}"
+        );
+        let e = "hdf5"
+            .parse::<ejecta::sph::scenario::SnapshotFormat>()
+            .unwrap_err();
+        assert!(e.contains("--features hdf5"), "{e}");
+    }
+}
+
+#[cfg(feature = "hdf5")]
+#[test]
+fn hdf5_snapshots_hold_the_same_state_as_csv() {
+    use ejecta::sph::io::h5part;
+    let tmp = tempfile::tempdir().unwrap();
+    let short = BLAST.replace("end_time_s = 0.08", "end_time_s = 0.02");
+    let scenario = write_scenario(tmp.path(), &short);
+    let csv_out = tmp.path().join("csv");
+    let h5_out = tmp.path().join("h5");
+    run(&scenario, &opts(&csv_out, false)).unwrap();
+    let mut o = opts(&h5_out, false);
+    o.format = Some(ejecta::sph::scenario::SnapshotFormat::Hdf5);
+    run(&scenario, &o).unwrap();
+    let steps = h5part::read(&h5_out.join("snapshots/00001.h5part")).unwrap();
+    assert_eq!(steps.len(), 1);
+    let step = &steps[0];
+    assert_eq!((step.index, step.time_s), (1, 0.02));
+    assert_eq!(step.material_names, ["gas"]);
+    let p = &step.particles;
+    assert_eq!(p.len(), 1000);
+    // The csv text of the read-back particles equals the csv snapshot byte for byte.
+    let csv = std::fs::read_to_string(csv_out.join("snapshots/00001.csv")).unwrap();
+    assert_eq!(ejecta::sph::io::csv::render(p, &["gas"]), csv);
 }
 
 #[test]

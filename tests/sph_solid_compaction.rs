@@ -172,6 +172,7 @@ fn quasi_static_compaction_follows_the_crush_curve_and_never_reopens_pores() {
                 next_output: 0,
                 h_min_m: sim.config.h_min_m,
                 h_max_m: sim.config.h_max_m,
+                initial: Default::default(),
                 particles: sim.particles.clone(),
                 derivatives: sim.derivatives().clone(),
             }));
@@ -204,7 +205,8 @@ fn quasi_static_compaction_follows_the_crush_curve_and_never_reopens_pores() {
         ck.derivatives,
         fresh.porosity.clone(),
         fresh.artificial_stress,
-    );
+    )
+    .unwrap();
     resumed.fixed_velocity = vec![true; N_PART];
     while resumed.time_s < T_END_S {
         resumed.advance(T_END_S - resumed.time_s).unwrap();
@@ -252,6 +254,7 @@ fn porous_solid_loads_with_the_porous_modulus_and_compacts_at_yield() {
         shear_modulus_pa: G_PA,
         strength: strength.clone(),
         damage: 0.0,
+        fracture: None,
     })]);
     let interior: Vec<usize> = (5..N_PART - 5).collect();
     let (mut worst_elastic, mut worst_plastic, mut worst_qs) = (0.0f64, 0.0f64, 0.0f64);

@@ -62,6 +62,7 @@ fn unconfined_compression_yields_at_the_closed_form_and_never_above_the_surface(
         shear_modulus_pa: G_PA,
         strength: strength.clone(),
         damage: 1.0,
+        fracture: None,
     })];
     let materials = vec![SphMaterial {
         name: "rock".into(),

@@ -103,6 +103,7 @@ fn longitudinal_wave_speed_within_two_percent() {
             yield_strength_pa: 1e12,
         }),
         damage: 0.0,
+        fracture: None,
     })];
     let config = SolverConfig {
         rhs: RhsConfig {

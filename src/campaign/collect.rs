@@ -2,7 +2,8 @@
 //!
 //! Columns: `id` (the run folder name), the parameters (from `design.csv`), the outputs (read
 //! from each finished run's `summary.toml` by the campaign's key paths), `status` (`ok`,
-//! `failed`, `pending`), `error`, and provenance: `ejecta_version`, `git_commit`, `particles`,
+//! `failed`, `pending`), `error` (for a failed run its error; for a corrupt `summary.toml` the
+//! path and what is wrong), and provenance: `ejecta_version`, `git_commit`, `particles`,
 //! `seed`, `wall_time_s` (of the run's last invocation). Failed and pending rows keep their
 //! parameters and leave the outputs empty, so `ejecta train` reports and excludes them.
 //! There is no comment line: the table reader of `ejecta train` does not skip comments.
@@ -12,7 +13,8 @@ use std::path::Path;
 use toml::Value;
 
 use super::plan::CampaignDir;
-use super::runner::{RunState, SUMMARY_FILE, read_summary, run_state};
+use super::runner::{RunState, SUMMARY_FILE, SummaryFile, read_summary, run_state};
+use super::spec::Campaign;
 use super::{CampaignError, keypath, run_dir, run_id, write_atomic};
 
 /// The provenance columns, after the outputs, `status` and `error`.
@@ -48,6 +50,33 @@ fn cell(v: &Value) -> Option<String> {
     }
 }
 
+/// The outputs of run `index` read from its summary `s` (the file `path`), in the campaign's
+/// output order. A missing or non-numeric key is an error naming the summary, the run, the
+/// output, its key path and the campaign file's line.
+pub fn output_values(
+    c: &Campaign,
+    s: &toml::Table,
+    path: &Path,
+    index: usize,
+) -> Result<Vec<f64>, CampaignError> {
+    c.outputs
+        .iter()
+        .map(|o| {
+            keypath::get_number(s, &o.key).map_err(|message| CampaignError::KeyPath {
+                path: path.to_path_buf(),
+                key: o.key.clone(),
+                message: format!(
+                    "run {}, output `{}` ({}:{}): {message}",
+                    run_id(index),
+                    o.name,
+                    c.path.display(),
+                    o.line
+                ),
+            })
+        })
+        .collect()
+}
+
 /// Builds the table from the run folders; each `id` is `id_prefix` followed by the run folder
 /// name, so that tables of several campaigns can be concatenated with unique ids.
 pub fn collect(cd: &CampaignDir, id_prefix: &str) -> Result<Table, CampaignError> {
@@ -66,13 +95,8 @@ pub fn collect(cd: &CampaignDir, id_prefix: &str) -> Result<Table, CampaignError
     };
     for r in &cd.runs {
         let dir = run_dir(&cd.dir, r.index);
-        let state = run_state(&dir);
         let mut row = vec![format!("{id_prefix}{}", run_id(r.index))];
         row.extend(r.values.iter().map(|v| format!("{v}")));
-        let summary = match state {
-            RunState::Finished => read_summary(&dir),
-            _ => None,
-        };
         let mut provenance = [
             String::new(),
             String::new(),
@@ -80,18 +104,17 @@ pub fn collect(cd: &CampaignDir, id_prefix: &str) -> Result<Table, CampaignError
             r.seed.to_string(),
             String::new(),
         ];
+        // The summary decides first: a run with a report is `ok` whatever else its folder holds.
+        let summary = read_summary(&dir);
+        let state = match &summary {
+            SummaryFile::Report(_) => RunState::Finished,
+            SummaryFile::Corrupt(e) => RunState::Corrupt(e.clone()),
+            SummaryFile::Missing => run_state(&dir),
+        };
         match (&state, &summary) {
-            (RunState::Finished, Some(s)) => {
-                let path = dir.join(SUMMARY_FILE);
-                for o in &c.outputs {
-                    let fail = |message: String| CampaignError::KeyPath {
-                        path: path.clone(),
-                        key: o.key.clone(),
-                        message: format!("run {}, output `{}`: {message}", run_id(r.index), o.name),
-                    };
-                    let x = keypath::get_number(s, &o.key).map_err(fail)?;
-                    row.push(format!("{x}"));
-                }
+            (RunState::Finished, SummaryFile::Report(s)) => {
+                let values = output_values(c, s, &dir.join(SUMMARY_FILE), r.index)?;
+                row.extend(values.iter().map(|x| format!("{x}")));
                 row.extend(["ok".to_string(), String::new()]);
                 let read = |key: &str| keypath::get(s, key).ok().and_then(cell).unwrap_or_default();
                 provenance[0] = read("provenance.ejecta_version");
@@ -100,7 +123,7 @@ pub fn collect(cd: &CampaignDir, id_prefix: &str) -> Result<Table, CampaignError
                 provenance[4] = read("run.wall_time_s");
                 table.ok += 1;
             }
-            (RunState::Failed(e), _) => {
+            (RunState::Failed(e) | RunState::Corrupt(e), _) => {
                 row.extend(c.outputs.iter().map(|_| String::new()));
                 // One line per cell keeps the table greppable.
                 row.extend(["failed".to_string(), e.replace(['\n', '\r'], "; ")]);

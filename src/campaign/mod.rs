@@ -141,3 +141,9 @@ pub(crate) fn read_text(path: &Path) -> Result<String, CampaignError> {
         source,
     })
 }
+
+/// `s` on one line, runs of white space made one space: parser messages span several lines,
+/// and a table cell or a one-line error should not.
+pub(crate) fn one_line(s: &str) -> String {
+    s.split_whitespace().collect::<Vec<_>>().join(" ")
+}

@@ -12,6 +12,7 @@ use toml::{Table, Value};
 use super::design::{mix_seed, unit_design};
 use super::spec::Campaign;
 use super::{CAMPAIGN_FILE, CampaignError, DESIGN_FILE, keypath, read_text, run_dir, write_atomic};
+use crate::sph::conservation::Conserved;
 use crate::sph::scenario::Scenario;
 
 /// One row of the design.
@@ -233,15 +234,8 @@ pub fn run_scenario(
 ) -> Result<String, CampaignError> {
     let mut doc = base.clone();
     for (p, &v) in campaign.parameters.iter().zip(&run.values) {
-        keypath::set_number(&mut doc, &p.key, v).map_err(|message| CampaignError::Invalid {
-            path: campaign.path.clone(),
-            line: p.line,
-            key: format!("parameters.{}.key", p.name),
-            message: format!(
-                "`{}` cannot be set in the base scenario {}: {message}",
-                p.key,
-                base_path.display()
-            ),
+        keypath::set_number(&mut doc, &p.key, v).map_err(|message| {
+            invalid_parameter(campaign, p, base_path, &format!("cannot be set: {message}"))
         })?;
     }
     set_seeds(&mut doc, run.seed);
@@ -256,6 +250,104 @@ pub fn run_scenario(
         campaign.path.display(),
         run.seed
     ))
+}
+
+/// Refuses a parameter whose key the solver reads as an integer (a particle count, a step
+/// count): the design gives every run a real value there, so every run would fail. The base
+/// scenario's literal alone cannot tell (`cohesion_pa = 0` is a real quantity written as an
+/// integer), so a non-integral probe value inside the range is put at the key and the scenario
+/// schema decides.
+fn check_parameter_types(
+    base: &Table,
+    base_path: &Path,
+    campaign: &Campaign,
+) -> Result<(), CampaignError> {
+    for p in &campaign.parameters {
+        if !matches!(keypath::get(base, &p.key), Ok(Value::Integer(_))) {
+            continue;
+        }
+        // 1/π of the way up the range: not an integer for any range with round-number ends.
+        let probe = p.min + (p.max - p.min) / std::f64::consts::PI;
+        let mut doc = base.clone();
+        keypath::set_number(&mut doc, &p.key, probe)
+            .map_err(|message| invalid_parameter(campaign, p, base_path, &message))?;
+        if let Err(e) = Value::Table(doc).try_into::<Scenario>() {
+            return Err(invalid_parameter(
+                campaign,
+                p,
+                base_path,
+                &format!(
+                    "the solver reads it as an integer, but a design gives it real values \
+                     (e.g. {probe}), so every run would fail ({})",
+                    super::one_line(&e.to_string())
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn invalid_parameter(
+    campaign: &Campaign,
+    p: &super::spec::Parameter,
+    base_path: &Path,
+    message: &str,
+) -> CampaignError {
+    CampaignError::Invalid {
+        path: campaign.path.clone(),
+        line: p.line,
+        key: format!("parameters.{}.key", p.name),
+        message: format!(
+            "`{}` in the base scenario {}: {message}",
+            p.key,
+            base_path.display()
+        ),
+    }
+}
+
+/// Checks the output key paths that can be checked before any run has finished, against what
+/// the solver will write in each `summary.toml`: `settings.…` (the run's scenario, which has the
+/// structure of the base scenario) and `run.initial.…` / `run.last.…` (the conservation
+/// diagnostics). Other paths (`run.steps`, `provenance.…`, sections a solver version adds) are
+/// checked against the summary of the first run that finishes (see
+/// [`super::runner::run_one`]).
+fn check_output_keys(campaign: &Campaign, base: &Scenario) -> Result<(), CampaignError> {
+    let to_table = |v: Result<Table, toml::ser::Error>| {
+        v.map_err(|e| CampaignError::Write {
+            path: campaign.base_scenario_path.clone(),
+            message: format!("cannot serialise the summary's schema: {e}"),
+        })
+    };
+    let settings = to_table(Table::try_from(base))?;
+    let conserved = to_table(Table::try_from(Conserved::default()))?;
+    let mut run = Table::new();
+    run.insert("initial".into(), Value::Table(conserved.clone()));
+    run.insert("last".into(), Value::Table(conserved));
+    let mut known = Table::new();
+    known.insert("settings".into(), Value::Table(settings));
+    known.insert("run".into(), Value::Table(run));
+    for o in &campaign.outputs {
+        let checkable = o.key.starts_with("settings.")
+            || o.key.starts_with("settings[")
+            || ["run.initial", "run.last"].iter().any(|p| {
+                o.key
+                    .strip_prefix(p)
+                    .is_some_and(|rest| rest.is_empty() || rest.starts_with(['.', '[']))
+            });
+        if !checkable {
+            continue;
+        }
+        keypath::get_number(&known, &o.key).map_err(|message| CampaignError::Invalid {
+            path: campaign.path.clone(),
+            line: o.line,
+            key: format!("outputs.{}", o.name),
+            message: format!(
+                "`{}` will not be a number in the runs' summary.toml: {message}",
+                o.key
+            ),
+        })?;
+    }
+    Ok(())
 }
 
 /// Writes `text` to `path` unless the file already holds it; a different content is a
@@ -285,11 +377,13 @@ pub fn plan(campaign_path: &Path, out_dir: &Path) -> Result<PlanReport, Campaign
     let campaign = Campaign::from_toml(&text, campaign_path)?;
     let base_path = &campaign.base_scenario_path;
     let base_text = read_text(base_path)?;
-    Scenario::from_toml(&base_text, base_path)?;
+    let base_scenario = Scenario::from_toml(&base_text, base_path)?;
     let base: Table = toml::from_str(&base_text).map_err(|e| CampaignError::Parse {
         path: base_path.clone(),
         message: e.to_string().trim_end().to_string(),
     })?;
+    check_parameter_types(&base, base_path, &campaign)?;
+    check_output_keys(&campaign, &base_scenario)?;
 
     let runs = design(&campaign);
     let design_text = render_design(&campaign, &runs);

@@ -3,6 +3,9 @@
 //! The state of a run is read from its folder, never from a central file:
 //! * **finished**: `summary.toml` holds a run report. The solver writes it atomically and last,
 //!   so its presence means the run completed; a finished run is never rerun.
+//! * **corrupt**: `summary.toml` is there but is not a run report (damaged in a copy, edited by
+//!   hand, another program's file). Treated like a failed run: reported with the path and the
+//!   reason, and rerun only when asked (the bad file is kept as `summary.toml.corrupt`).
 //! * **failed**: `status.toml` says `status = "failed"` with the error; not retried unless asked.
 //! * **interrupted**: `checkpoints/` holds files; the run resumes from the newest valid one
 //!   (the solver repeats the uninterrupted run bit for bit).
@@ -15,6 +18,7 @@ use std::time::Duration;
 
 use serde::{Deserialize, Serialize};
 
+use super::collect::output_values;
 use super::plan::CampaignDir;
 use super::{CampaignError, keypath, run_dir, run_id, write_atomic};
 use crate::sph::run::{RunOptions, run};
@@ -29,6 +33,8 @@ pub const STATUS_FILE: &str = "status.toml";
 pub enum RunState {
     /// `summary.toml` is present and holds a run report.
     Finished,
+    /// `summary.toml` is present but is not a run report: the path and what is wrong.
+    Corrupt(String),
     /// The run failed with this error.
     Failed(String),
     /// The run was stopped after writing checkpoints.
@@ -38,11 +44,12 @@ pub enum RunState {
 }
 
 impl RunState {
-    /// `ok`, `failed` or `pending` (interrupted runs are pending), as in the training table.
+    /// `ok`, `failed` or `pending` (interrupted runs are pending; corrupt ones failed), as in the
+    /// training table.
     pub fn status(&self) -> &'static str {
         match self {
             RunState::Finished => "ok",
-            RunState::Failed(_) => "failed",
+            RunState::Failed(_) | RunState::Corrupt(_) => "failed",
             RunState::Interrupted | RunState::Pending => "pending",
         }
     }
@@ -56,18 +63,46 @@ struct StatusFile {
     written_utc: String,
 }
 
-/// Reads a run's summary as a TOML table, if it is there and holds a run report.
-pub fn read_summary(dir: &Path) -> Option<toml::Table> {
-    let text = std::fs::read_to_string(dir.join(SUMMARY_FILE)).ok()?;
-    let table: toml::Table = toml::from_str(&text).ok()?;
-    keypath::get(&table, "run.steps").ok()?;
-    Some(table)
+/// Where a run's summary file stands.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SummaryFile {
+    /// No `summary.toml`: the run has not finished.
+    Missing,
+    /// A run report.
+    Report(toml::Table),
+    /// A `summary.toml` that is not a run report: the path and what is wrong.
+    Corrupt(String),
+}
+
+/// Reads a run's summary as a TOML table. The solver writes it atomically, so a file that
+/// cannot be read, is not TOML, or lacks `run.steps` is damaged, not half written: that is
+/// [`SummaryFile::Corrupt`], never a run still to do.
+pub fn read_summary(dir: &Path) -> SummaryFile {
+    let path = dir.join(SUMMARY_FILE);
+    let corrupt = |why: String| SummaryFile::Corrupt(format!("corrupt {}: {why}", path.display()));
+    let text = match std::fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return SummaryFile::Missing,
+        Err(e) => {
+            return SummaryFile::Corrupt(format!("unreadable {}: {e}", path.display()));
+        }
+    };
+    let table: toml::Table = match toml::from_str(&text) {
+        Ok(t) => t,
+        Err(e) => return corrupt(super::one_line(&e.to_string())),
+    };
+    match keypath::get(&table, "run.steps") {
+        Ok(_) => SummaryFile::Report(table),
+        Err(e) => corrupt(format!("not a run report ({e})")),
+    }
 }
 
 /// The state of the run in folder `dir`.
 pub fn run_state(dir: &Path) -> RunState {
-    if read_summary(dir).is_some() {
-        return RunState::Finished;
+    match read_summary(dir) {
+        SummaryFile::Report(_) => return RunState::Finished,
+        SummaryFile::Corrupt(e) => return RunState::Corrupt(e),
+        SummaryFile::Missing => {}
     }
     let failed = std::fs::read_to_string(dir.join(STATUS_FILE))
         .ok()
@@ -114,7 +149,8 @@ fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
 /// Runs (or resumes) run `index` of a planned campaign with `threads` worker threads, unless
 /// it has finished, or has failed and `retry_failed` is false. A failure of the run itself is
 /// recorded in `status.toml` and returned as [`Outcome::Failed`]; an `Err` means the campaign
-/// folder itself is unusable.
+/// folder itself is unusable, or the campaign's `[outputs]` key paths are not in the summary of
+/// the run that just finished (the run itself is kept).
 pub fn run_one(
     cd: &CampaignDir,
     index: usize,
@@ -126,12 +162,23 @@ pub fn run_one(
     let state = run_state(&dir);
     match &state {
         RunState::Finished => return Ok(Outcome::AlreadyFinished),
-        RunState::Failed(e) if !retry_failed => return Ok(Outcome::AlreadyFailed(e.clone())),
+        RunState::Failed(e) | RunState::Corrupt(e) if !retry_failed => {
+            return Ok(Outcome::AlreadyFailed(e.clone()));
+        }
         RunState::Failed(_) => {
             let status = dir.join(STATUS_FILE);
             std::fs::remove_file(&status).map_err(|e| CampaignError::Write {
                 path: status.clone(),
                 message: e.to_string(),
+            })?;
+        }
+        RunState::Corrupt(_) => {
+            // Kept for inspection; the rerun writes a fresh summary.
+            let from = dir.join(SUMMARY_FILE);
+            let to = dir.join(format!("{SUMMARY_FILE}.corrupt"));
+            std::fs::rename(&from, &to).map_err(|e| CampaignError::Write {
+                path: to.clone(),
+                message: format!("cannot move the corrupt {} aside: {e}", from.display()),
             })?;
         }
         RunState::Interrupted | RunState::Pending => {}
@@ -164,6 +211,24 @@ pub fn run_one(
                     });
                 }
                 _ => {}
+            }
+            // A wrong output key path would otherwise surface only at `collect`, after the whole
+            // campaign: check it against the first summary there is.
+            if let SummaryFile::Report(s) = read_summary(&dir) {
+                output_values(&cd.campaign, &s, &dir.join(SUMMARY_FILE), index).map_err(
+                    |e| match e {
+                        CampaignError::KeyPath { path, key, message } => CampaignError::KeyPath {
+                            path,
+                            key,
+                            message: format!(
+                                "{message}; the run finished and is kept: fix `[outputs]` in \
+                                 {} and carry on (finished runs are not rerun)",
+                                cd.campaign.path.display()
+                            ),
+                        },
+                        e => e,
+                    },
+                )?;
             }
             return Ok(Outcome::Finished {
                 wall_time_s: report.wall_time_s,
@@ -232,7 +297,9 @@ pub fn run_local(cd: &CampaignDir, opts: &LocalOptions) -> Result<LocalReport, C
     for r in &cd.runs {
         match run_state(&run_dir(&cd.dir, r.index)) {
             RunState::Finished => report.finished_before += 1,
-            RunState::Failed(_) if !opts.retry_failed => report.failed_before += 1,
+            RunState::Failed(_) | RunState::Corrupt(_) if !opts.retry_failed => {
+                report.failed_before += 1
+            }
             _ => queue.push(r.index),
         }
     }
@@ -267,6 +334,10 @@ pub fn run_local(cd: &CampaignDir, opts: &LocalOptions) -> Result<LocalReport, C
                     let Some(&index) = queue.get(k) else { break };
                     let _ = tx.send(Event::Started);
                     let r = run_one(cd, index, opts.threads_per_run, opts.retry_failed);
+                    if r.is_err() {
+                        // Before the next run is taken, by this worker or another.
+                        stop.store(true, Ordering::SeqCst);
+                    }
                     let _ = tx.send(Event::Done(index, r));
                 }
             });
@@ -294,7 +365,6 @@ pub fn run_local(cd: &CampaignDir, opts: &LocalOptions) -> Result<LocalReport, C
                         Ok(Outcome::AlreadyFinished) => report.finished_before += 1,
                         Ok(Outcome::AlreadyFailed(_)) => report.failed_before += 1,
                         Err(e) => {
-                            stop.store(true, Ordering::SeqCst);
                             first_error.get_or_insert(e);
                         }
                     }

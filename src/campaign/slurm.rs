@@ -1,7 +1,7 @@
 //! SLURM job arrays: one array task per pending run, each calling `ejecta campaign run-one`.
 //!
 //! Resubmitting is safe: the array lists only the runs that are neither finished nor failed
-//! (failed ones too with `retry_failed`), and `run-one` itself skips a finished run.
+//! (failed and corrupt ones too with `retry_failed`), and `run-one` itself skips a finished run.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -57,7 +57,7 @@ pub fn pending_runs(cd: &CampaignDir, retry_failed: bool) -> Vec<usize> {
         .map(|r| r.index)
         .filter(|&i| match run_state(&run_dir(&cd.dir, i)) {
             RunState::Finished => false,
-            RunState::Failed(_) => retry_failed,
+            RunState::Failed(_) | RunState::Corrupt(_) => retry_failed,
             RunState::Interrupted | RunState::Pending => true,
         })
         .collect()

@@ -101,6 +101,9 @@ pub struct Output {
     pub name: String,
     /// Dotted key path in `summary.toml`.
     pub key: String,
+    /// 1-based line of the output in the campaign file, for errors found later (a key path
+    /// that the runs' summaries do not have).
+    pub line: usize,
 }
 
 /// A validated campaign file.
@@ -350,6 +353,7 @@ impl Campaign {
                 Output {
                     name: name.clone(),
                     key: key.get_ref().clone(),
+                    line: loc.line(key.span().start),
                 },
             ));
         }

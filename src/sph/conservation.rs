@@ -3,7 +3,7 @@
 use super::particles::Particles;
 
 /// Global conserved quantities of a particle set (sums in index order: deterministic).
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Conserved {
     /// Σ m, kg.
     pub mass_kg: f64,
@@ -15,7 +15,10 @@ pub struct Conserved {
     pub kinetic_energy_j: f64,
     /// Σ m u, J.
     pub internal_energy_j: f64,
-    /// Kinetic + internal, J.
+    /// Gravitational potential energy, J (0 without gravity; see
+    /// `Simulation::conserved`).
+    pub gravitational_energy_j: f64,
+    /// Kinetic + internal (+ gravitational, when the run has gravity), J.
     pub total_energy_j: f64,
     /// Σ m |v|, kg m/s: the scale against which momentum round-off is judged.
     pub momentum_scale_kgms: f64,

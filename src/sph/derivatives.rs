@@ -91,6 +91,17 @@ pub struct StressView<'a> {
     pub deviatoric_stress_pa: &'a [Tensor3],
     /// Strength per material index (`None`: fluid, S = 0).
     pub solids: &'a [Option<SolidMaterial>],
+    /// Damage D per particle (the damage field of a run with fracture); empty: every
+    /// particle has its material's constant [`SolidMaterial::damage`].
+    pub damage: &'a [f64],
+}
+
+impl StressView<'_> {
+    /// Damage of particle `i` of strength `solid`.
+    #[inline]
+    pub fn damage_of(&self, solid: &SolidMaterial, i: usize) -> f64 {
+        self.damage.get(i).copied().unwrap_or(solid.damage)
+    }
 }
 
 /// The porosity inputs of one evaluation.
@@ -226,8 +237,13 @@ pub fn evaluate_with_models(
             .enumerate()
             .map(|(i, p)| match &sv.solids[state.material[i] as usize] {
                 Some(solid) => {
-                    let (pr, s) =
-                        limit_and_return(solid, *p, &sv.deviatoric_stress_pa[i], density[i]);
+                    let (pr, s) = limit_and_return(
+                        solid,
+                        sv.damage_of(solid, i),
+                        *p,
+                        &sv.deviatoric_stress_pa[i],
+                        density[i],
+                    );
                     *p = pr;
                     s
                 }
@@ -459,23 +475,21 @@ struct PairSums {
 }
 
 /// P after the strength model's treatment of tension, and the trial S returned onto the yield
-/// surface at that P (physics.md §5). The plastic work is not added to u separately: the
+/// surface at that P, both at the particle's damage `damage` (physics.md §5, §6). The plastic work is not added to u separately: the
 /// energy equation's S:ε̇/ρ with the returned S already contains it (`strength::radial_return`).
 #[inline]
 pub fn limit_and_return(
     solid: &SolidMaterial,
+    damage: f64,
     pressure_pa: f64,
     s_trial: &Tensor3,
     density_kgm3: f64,
 ) -> (f64, Tensor3) {
-    let p = solid.strength.limit_tension(pressure_pa, solid.damage);
-    let r = solid.strength.return_to_yield(
-        s_trial,
-        p,
-        solid.damage,
-        solid.shear_modulus_pa,
-        density_kgm3,
-    );
+    let p = solid.strength.limit_tension(pressure_pa, damage);
+    let r =
+        solid
+            .strength
+            .return_to_yield(s_trial, p, damage, solid.shear_modulus_pa, density_kgm3);
     (p, r.stress)
 }
 

@@ -13,10 +13,13 @@
 use rayon::prelude::*;
 
 use super::artificial_stress::ArtificialStress;
+use super::conservation::Conserved;
 use super::derivatives::{
     ArtificialStressView, DensityMode, Derivatives, PorosityView, RhsConfig, StateView, StressView,
     evaluate_with_models, limit_and_return,
 };
+use super::fracture::{DAMAGE_FIELD, FractureError, FractureState};
+use super::gravity::GravityModel;
 use super::material_table::{SolidMaterial, SphMaterial};
 use super::neighbours::NeighbourError;
 use super::particles::{DISTENSION_FIELD, Particles};
@@ -88,6 +91,8 @@ pub enum Limiter {
     Density,
     /// Relative (decreasing) internal-energy change.
     Energy,
+    /// Growth of the tensile damage (physics.md §2).
+    Damage,
     /// The configured `dt_max_s`.
     Ceiling,
     /// The caller's ceiling (the step lands on an output time).
@@ -101,6 +106,7 @@ impl std::fmt::Display for Limiter {
             Limiter::Acceleration => "acceleration",
             Limiter::Density => "density change",
             Limiter::Energy => "energy change",
+            Limiter::Damage => "damage growth",
             Limiter::Ceiling => "dt_max",
             Limiter::Output => "output time",
         };
@@ -122,6 +128,9 @@ pub struct TimeStepLimit {
 /// Why the solver stopped.
 #[derive(Debug, thiserror::Error)]
 pub enum SolverError {
+    /// The flaws of a fracturing material could not be drawn.
+    #[error(transparent)]
+    Fracture(#[from] FractureError),
     /// The strength table does not have one entry per material.
     #[error("strength table has {solids} entries for {materials} materials")]
     SolidTable {
@@ -209,7 +218,14 @@ pub struct Simulation {
     /// evaluated (the reaction, in the derivatives). Empty (the default) means none. It is run
     /// configuration, not checkpointed state: set it again after a resume.
     pub fixed_velocity: Vec<bool>,
+    /// Gravity added to the SPH accelerations (run configuration like `fixed_velocity`).
+    pub gravity: GravityModel,
+    /// Velocity damping time τ (s) of a relaxation: every SPH particle gets −v/τ added to its
+    /// acceleration. `None` (the default) for physical runs.
+    pub damping_time_s: Option<f64>,
     derivatives: Derivatives,
+    /// Flaws of the fracturing materials (`None` without fracture); D is [`DAMAGE_FIELD`].
+    fracture: Option<FractureState>,
 }
 
 impl Simulation {
@@ -278,13 +294,17 @@ impl Simulation {
             porosity,
             artificial_stress,
             fixed_velocity: Vec::new(),
+            gravity: GravityModel::None,
+            damping_time_s: None,
             derivatives: Derivatives::default(),
+            fracture: None,
         };
         if sim.has_strength() {
             let s = sim.particles.deviatoric_stress();
             sim.particles.set_deviatoric_stress(&s);
         }
         sim.init_distension();
+        sim.init_fracture()?;
         let d = sim.evaluate_at_current()?;
         if config.rhs.density_mode == DensityMode::Summation {
             sim.particles.density_kgm3.clone_from(&d.density_kgm3);
@@ -295,7 +315,9 @@ impl Simulation {
         Ok(sim)
     }
 
-    /// Rebuilds a run from a checkpoint's content (the derivatives at the stored state).
+    /// Rebuilds a run from a checkpoint's content (the derivatives at the stored state). With
+    /// fracture the flaws are drawn again from the seeds (the same ones as at the start) and
+    /// the damage field comes from the checkpoint; fails when the flaws cannot be drawn.
     #[allow(clippy::too_many_arguments)]
     pub fn restore(
         particles: Particles,
@@ -307,7 +329,7 @@ impl Simulation {
         derivatives: Derivatives,
         porosity: Vec<Option<PAlpha>>,
         artificial_stress: ArtificialStress,
-    ) -> Self {
+    ) -> Result<Self, SolverError> {
         let mut derivatives = derivatives;
         // A checkpoint without stress rates (written before a material had strength) resumes
         // with dS/dt = 0 rather than indexing past the end.
@@ -324,11 +346,53 @@ impl Simulation {
             porosity,
             artificial_stress,
             fixed_velocity: Vec::new(),
+            gravity: GravityModel::None,
+            damping_time_s: None,
             derivatives,
+            fracture: None,
         };
         // A checkpoint of the same run carries α; one without it starts from α0.
         sim.init_distension();
-        sim
+        sim.init_fracture()?;
+        Ok(sim)
+    }
+
+    /// With fracture: draws the flaws from the materials' seeds and registers
+    /// [`DAMAGE_FIELD`] at the initial damage (given values are kept, clamped into [0, 1]).
+    fn init_fracture(&mut self) -> Result<(), SolverError> {
+        self.fracture = FractureState::new(
+            &self.particles,
+            &self.materials,
+            &self.solids,
+            &self.porosity,
+        )?;
+        if self.fracture.is_some() {
+            FractureState::init_damage(&mut self.particles, &self.solids);
+        }
+        Ok(())
+    }
+
+    /// The flaws of a run with fracture.
+    pub fn fracture(&self) -> Option<&FractureState> {
+        self.fracture.as_ref()
+    }
+
+    /// The stored damage (empty when the run has no fracture: D is then each material's
+    /// constant).
+    fn damage(&self) -> &[f64] {
+        match self.fracture {
+            Some(_) => self.particles.field(DAMAGE_FIELD).unwrap_or(&[]),
+            None => &[],
+        }
+    }
+
+    /// Grows the damage over a step `dt` from the current state. Called before the
+    /// predictor, so that P and S of the step are limited with the damage it ends with.
+    fn update_damage(&mut self, dt: f64) {
+        if let Some(f) = &self.fracture {
+            let removed = self.particles.removed_mask();
+            f.advance(&mut self.particles, &removed, dt);
+        }
     }
 
     /// With porosity: registers [`DISTENSION_FIELD`] at α0 (1 for dense materials) when the
@@ -414,18 +478,67 @@ impl Simulation {
         self.evaluate_state(&view, s.as_deref())
     }
 
+    /// Re-evaluates the derivatives at the current state: call it after changing the run's
+    /// configuration (gravity, damping, materials) or removing particles between steps.
+    pub fn refresh(&mut self) -> Result<(), SolverError> {
+        self.derivatives = self.evaluate_at_current()?;
+        Ok(())
+    }
+
     /// The right-hand side at `view` with trial deviatoric stresses `stress` (when any material has
-    /// strength), using the stored distension, this run's models and its error context.
+    /// strength), using the stored distension, this run's models and its error context; plus
+    /// gravity and damping. Removed particles ([`super::particles::REMOVED_FIELD`]) are left out of the SPH sums
+    /// (zero rates) and feel gravity only.
     fn evaluate_state(
         &self,
         view: &StateView<'_>,
         stress: Option<&[Tensor3]>,
     ) -> Result<Derivatives, SolverError> {
+        let removed = self.particles.removed_mask();
+        let mut d = if removed.iter().any(|&r| r) {
+            self.evaluate_sph_subset(view, stress, &removed)?
+        } else {
+            self.evaluate_sph(view, stress, self.distension(), self.damage())?
+        };
+        if !self.gravity.is_none() {
+            let g = self.gravity.field(view.position_m, view.mass_kg, &removed);
+            for (a, ga) in d.acceleration_ms2.iter_mut().zip(&g.acceleration_ms2) {
+                for k in 0..3 {
+                    a[k] += ga[k];
+                }
+            }
+        }
+        if let Some(tau) = self.damping_time_s {
+            for (i, (a, v)) in d
+                .acceleration_ms2
+                .iter_mut()
+                .zip(view.velocity_ms)
+                .enumerate()
+            {
+                if !removed.get(i).copied().unwrap_or(false) {
+                    for k in 0..3 {
+                        a[k] -= v[k] / tau;
+                    }
+                }
+            }
+        }
+        Ok(d)
+    }
+
+    /// The SPH right-hand side over all particles of `view`.
+    fn evaluate_sph(
+        &self,
+        view: &StateView<'_>,
+        stress: Option<&[Tensor3]>,
+        distension: &[f64],
+        damage: &[f64],
+    ) -> Result<Derivatives, SolverError> {
         let stress = stress.map(|s| StressView {
             deviatoric_stress_pa: s,
             solids: &self.solids,
+            damage,
         });
-        let porosity = self.porosity_view(self.distension());
+        let porosity = self.porosity_view(distension);
         let artificial = self.artificial_view();
         evaluate_with_models(
             view,
@@ -442,6 +555,108 @@ impl Simulation {
         })
     }
 
+    /// The SPH right-hand side of the particles not `removed`, scattered back to full length
+    /// (removed particles: zero rates, their density kept, no pressure or sound speed).
+    fn evaluate_sph_subset(
+        &self,
+        view: &StateView<'_>,
+        stress: Option<&[Tensor3]>,
+        removed: &[bool],
+    ) -> Result<Derivatives, SolverError> {
+        let keep: Vec<usize> = (0..removed.len()).filter(|&i| !removed[i]).collect();
+        let pick = |v: &[f64]| -> Vec<f64> { keep.iter().map(|&i| v[i]).collect() };
+        let pick3 = |v: &[[f64; 3]]| -> Vec<[f64; 3]> { keep.iter().map(|&i| v[i]).collect() };
+        let (x, vel) = (pick3(view.position_m), pick3(view.velocity_ms));
+        let (m, rho) = (pick(view.mass_kg), pick(view.density_kgm3));
+        let (u, h) = (
+            pick(view.internal_energy_jkg),
+            pick(view.smoothing_length_m),
+        );
+        let mat: Vec<u16> = keep.iter().map(|&i| view.material[i]).collect();
+        let sub = StateView {
+            position_m: &x,
+            velocity_ms: &vel,
+            mass_kg: &m,
+            density_kgm3: &rho,
+            internal_energy_jkg: &u,
+            smoothing_length_m: &h,
+            material: &mat,
+        };
+        let s_sub: Option<Vec<Tensor3>> = stress.map(|s| keep.iter().map(|&i| s[i]).collect());
+        let alpha = self.distension();
+        let a_sub = if alpha.is_empty() {
+            Vec::new()
+        } else {
+            pick(alpha)
+        };
+        let dmg = self.damage();
+        let d_sub = if dmg.is_empty() {
+            Vec::new()
+        } else {
+            pick(dmg)
+        };
+        let d = self.evaluate_sph(&sub, s_sub.as_deref(), &a_sub, &d_sub)?;
+        let n = removed.len();
+        let mut full = Derivatives {
+            acceleration_ms2: vec![[0.0; 3]; n],
+            density_rate: vec![0.0; n],
+            energy_rate: vec![0.0; n],
+            max_mu_ms: vec![0.0; n],
+            density_kgm3: view.density_kgm3.to_vec(),
+            pressure_pa: vec![0.0; n],
+            sound_speed_ms: vec![0.0; n],
+            pair_count: d.pair_count,
+            stress_rate: if d.stress_rate.is_empty() {
+                Vec::new()
+            } else {
+                vec![[[0.0; 3]; 3]; n]
+            },
+        };
+        for (k, &i) in keep.iter().enumerate() {
+            full.acceleration_ms2[i] = d.acceleration_ms2[k];
+            full.density_rate[i] = d.density_rate[k];
+            full.energy_rate[i] = d.energy_rate[k];
+            full.max_mu_ms[i] = d.max_mu_ms[k];
+            full.density_kgm3[i] = d.density_kgm3[k];
+            full.pressure_pa[i] = d.pressure_pa[k];
+            full.sound_speed_ms[i] = d.sound_speed_ms[k];
+            if !d.stress_rate.is_empty() {
+                full.stress_rate[i] = d.stress_rate[k];
+            }
+        }
+        Ok(full)
+    }
+
+    /// Gravitational potential energy of the current state (J): ½Σmφ over the body for
+    /// self-gravity (each pair once) plus Σmφ of the removed particles (their pair with the body),
+    /// Σmφ for a uniform field, 0 without gravity.
+    pub fn gravitational_energy_j(&self) -> f64 {
+        let p = &self.particles;
+        let removed = p.removed_mask();
+        let f = self.gravity.field(&p.position_m, &p.mass_kg, &removed);
+        let self_gravity = matches!(self.gravity, GravityModel::SelfGravity(_));
+        (0..p.len())
+            .map(|i| {
+                let w = if self_gravity && !removed.get(i).copied().unwrap_or(false) {
+                    0.5
+                } else {
+                    1.0
+                };
+                w * p.mass_kg[i] * f.potential_jkg[i]
+            })
+            .sum()
+    }
+
+    /// Conserved quantities of the current state, with the gravitational energy in the total.
+    pub fn conserved(&self) -> Conserved {
+        let mut c = Conserved::of(&self.particles);
+        if !self.gravity.is_none() {
+            c.gravitational_energy_j = self.gravitational_energy_j();
+            c.total_energy_j += c.gravitational_energy_j;
+        }
+        c
+    }
+
     /// Largest stable step at the current state (minimum over particles and criteria; ties go
     /// to the lowest particle index so the answer does not depend on the thread count).
     pub fn time_step(&self) -> TimeStepLimit {
@@ -449,9 +664,15 @@ impl Simulation {
         let d = &self.derivatives;
         let ts = self.config.time_step;
         let continuity = self.config.rhs.density_mode == DensityMode::Continuity;
+        let removed = p.removed_mask();
+        let s_dev = self.fracture.as_ref().map(|_| p.deviatoric_stress());
         let best = (0..p.len())
             .into_par_iter()
             .map(|i| {
+                // Removed particles move ballistically in the body's field: no SPH constraint.
+                if removed.get(i).copied().unwrap_or(false) {
+                    return (f64::INFINITY, usize::MAX, Limiter::Ceiling);
+                }
                 let h = p.smoothing_length_m[i];
                 let mut c = p.sound_speed_ms[i];
                 // Solids: the longitudinal speed c_L = √((K + 4G/3)/ρ) = √(c² + 4G/(3ρ))
@@ -488,11 +709,23 @@ impl Simulation {
                     );
                 }
                 // Only a decreasing energy is limited: heating from a cold state at a shock is
-                // physical and would otherwise stall the run.
+                // physical and would otherwise stall the run. A solid starting cold (u ≈ 0) is
+                // judged against u + c², the energy scale of its pressure (the thermal pressure
+                // Γρu is small next to ρc² until u ~ c²), so tiny u does not stall the step; an
+                // EOS in which u does not enter P is not limited at all.
                 let du = d.energy_rate[i];
                 let u = p.internal_energy_jkg[i];
-                if du < 0.0 && u > 0.0 {
-                    take(ts.max_relative_change * u / -du, Limiter::Energy);
+                let mat = &self.materials[p.material[i] as usize];
+                let scale = if self.solid_of(p.material[i]).is_some() {
+                    u + p.sound_speed_ms[i] * p.sound_speed_ms[i]
+                } else {
+                    u
+                };
+                if du < 0.0 && u > 0.0 && mat.eos.depends_on_internal_energy() {
+                    take(ts.max_relative_change * scale / -du, Limiter::Energy);
+                }
+                if let (Some(fr), Some(s)) = (&self.fracture, &s_dev) {
+                    take(fr.time_step_limit(p, &s[i], i), Limiter::Damage);
                 }
                 (best.0, i, best.1)
             })
@@ -539,6 +772,7 @@ impl Simulation {
             limit.limiter = Limiter::Output;
         }
         let dt = limit.dt_s;
+        self.update_damage(dt);
         let continuity = self.config.rhs.density_mode == DensityMode::Continuity;
         let p = &self.particles;
         let f0 = &self.derivatives;
@@ -670,7 +904,7 @@ impl Simulation {
     /// Pressure and sound speed at the current (corrected) state; with strength, also the
     /// tension limit of P and the return of S onto the yield surface at that P (so after every
     /// step √J2 ≤ Y(P, D) holds for the stored S and P).
-    fn update_eos(&mut self) {
+    pub fn update_eos(&mut self) {
         let strength = self.has_strength();
         let porous = self.has_porosity();
         let p = &mut self.particles;
@@ -719,13 +953,21 @@ impl Simulation {
             return;
         }
         let mut s = p.deviatoric_stress();
+        let damage: Vec<f64> = match self.fracture {
+            Some(_) => p
+                .field(DAMAGE_FIELD)
+                .map(<[f64]>::to_vec)
+                .unwrap_or_default(),
+            None => Vec::new(),
+        };
         let solids = &self.solids;
         (&mut p.pressure_pa[..], &mut s[..])
             .into_par_iter()
             .enumerate()
             .for_each(|(i, (pr, si))| {
                 if let Some(solid) = &solids[mat[i] as usize] {
-                    (*pr, *si) = limit_and_return(solid, *pr, si, rho[i]);
+                    let d = damage.get(i).copied().unwrap_or(solid.damage);
+                    (*pr, *si) = limit_and_return(solid, d, *pr, si, rho[i]);
                 }
             });
         p.set_deviatoric_stress(&s);

@@ -1,6 +1,7 @@
 //! The run's material table: what the solver needs to know about each material index.
 
 use super::eos::{Eos, EquationOfState};
+use super::fracture::Weibull;
 use super::interactions::ViscosityParams;
 use super::material::SolidParams;
 use super::strength::StrengthModel;
@@ -33,8 +34,12 @@ pub struct SolidMaterial {
     pub shear_modulus_pa: f64,
     /// Yield strength model and its treatment of tension.
     pub strength: StrengthModel,
-    /// Damage D ∈ [0, 1] entering Y(P, D); constant until fracture is coupled.
+    /// Damage D ∈ [0, 1] entering Y(P, D): the material's initial damage. In a run with
+    /// fracture each particle's D is the model field
+    /// [`DAMAGE_FIELD`](super::fracture::damage::DAMAGE_FIELD), which starts here.
     pub damage: f64,
+    /// Grady–Kipp tensile fracture (Weibull flaws); `None`: D stays at `damage`.
+    pub fracture: Option<Weibull>,
 }
 
 impl SolidMaterial {
@@ -44,6 +49,7 @@ impl SolidMaterial {
             shear_modulus_pa: solid.shear_modulus_pa,
             strength: strength.clone(),
             damage: solid.initial_damage,
+            fracture: solid.fracture,
         })
     }
 }

@@ -18,6 +18,10 @@ pub const STRESS_FIELDS: [&str; 6] = [
 /// Model-field name of the P-α distension α = ρ_s/ρ ≥ 1 (physics.md §4).
 pub const DISTENSION_FIELD: &str = "distension";
 
+/// Model-field name of the removal flag: 1 for a particle taken out of the SPH (escaped ejecta
+/// far from the body), which then moves as a point mass in the body's field; 0 otherwise.
+pub const REMOVED_FIELD: &str = "removed";
+
 /// (row, column) of each [`STRESS_FIELDS`] entry.
 const STRESS_COMPONENTS: [(usize, usize); 6] = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)];
 
@@ -165,6 +169,13 @@ impl Particles {
                 *d = t[a][b];
             }
         }
+    }
+
+    /// Per-particle removal flags from [`REMOVED_FIELD`] (empty when the field is absent).
+    pub fn removed_mask(&self) -> Vec<bool> {
+        self.field(REMOVED_FIELD)
+            .map(|v| v.iter().map(|&r| r != 0.0).collect())
+            .unwrap_or_default()
     }
 
     /// Registers model field `name` (zero-filled) if absent and returns its values.

@@ -15,10 +15,13 @@ use crate::provenance::hex;
 
 use super::conservation::Conserved;
 use super::integrator::{Limiter, Simulation, SolverError, TimeStepLimit};
-use super::io::{checkpoint, csv, material_names, push_number, vtu, write_atomic};
+use super::io::{checkpoint, material_names, push_number, write_atomic, write_snapshot};
 use super::material_table::SphMaterial;
 use super::particles::Particles;
+use super::relaxation::RelaxationReport;
+use super::scenario::TargetSummary;
 use super::scenario::{Scenario, ScenarioError, SnapshotFormat};
+use crate::impact::{ImpactReport, PhaseError, RunPhases};
 
 /// Command-line level options of a run.
 #[derive(Clone, Debug)]
@@ -52,10 +55,17 @@ pub struct RunReport {
     pub wall_time_s: f64,
     /// Particle-steps per wall-clock second in this invocation.
     pub particle_steps_per_s: f64,
-    /// Diagnostics at t = 0 (of the state the run started from).
+    /// Diagnostics of the run's state at t = 0 (also after a resume: checkpoints carry it).
     pub initial: Conserved,
     /// Diagnostics at the end.
     pub last: Conserved,
+    /// The run stopped before its end time because β and the ejected mass were on a plateau
+    /// (`impact.diagnostics.stop_on_plateau`).
+    pub stopped_on_plateau: bool,
+    /// The run had reached its end time and written its summary before this invocation
+    /// (`--resume` of a finished run): nothing was run or rewritten.
+    #[serde(skip)]
+    pub already_finished: bool,
 }
 
 /// Why a run failed.
@@ -96,6 +106,9 @@ pub enum RunError {
         /// Hash of the scenario given now.
         expected: String,
     },
+    /// Relaxation, projectile, late-stage switch, ejecta removal or impact diagnostics failed.
+    #[error(transparent)]
+    Phase(#[from] PhaseError),
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
@@ -111,7 +124,7 @@ momentum_x,momentum_y,momentum_z,angular_momentum_x,angular_momentum_y,angular_m
 mass,dt_limiter,dt_particle";
 
 fn log_row(sim: &Simulation, last: Option<&TimeStepLimit>) -> String {
-    let c = Conserved::of(&sim.particles);
+    let c = sim.conserved();
     let (dt, lim, part) = match last {
         Some(l) => (l.dt_s, l.limiter.to_string(), l.particle.to_string()),
         None => (0.0, String::new(), String::new()),
@@ -160,11 +173,9 @@ impl Outputs {
         let path = self
             .snapshots
             .join(format!("{index:05}.{}", self.format.extension()));
-        let text = match self.format {
-            SnapshotFormat::Csv => csv::render(particles, &material_names(materials)),
-            SnapshotFormat::Vtu => vtu::render(particles, time_s),
-        };
-        write_atomic(&path, text.as_bytes()).map_err(io_err(&path))?;
+        let names = material_names(materials);
+        write_snapshot(&path, self.format, particles, &names, index, time_s)
+            .map_err(io_err(&path))?;
         Ok(path)
     }
 
@@ -193,6 +204,7 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
     let scenario = Scenario::from_toml(&text, scenario_path)?;
     let base = scenario_path.parent().unwrap_or(Path::new("."));
     let setup = scenario.build(scenario_path, base)?;
+    let target_summary = setup.target.clone();
 
     let out = Outputs {
         snapshots: opts.out_dir.join("snapshots"),
@@ -217,6 +229,7 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
 
     let mut snapshots_written = 0usize;
     let mut resumed_from_step = None;
+    let mut already_finished = false;
     let resumed = if opts.resume {
         let (found, rejected) =
             checkpoint::load_latest(&out.checkpoints).map_err(io_err(&out.checkpoints))?;
@@ -233,6 +246,10 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
                         expected: hex(&sha),
                     });
                 }
+                // A summary is only written when a run ends (at its end time or earlier, e.g.
+                // on a plateau), so one that ends at this checkpoint's step marks it finished.
+                already_finished =
+                    summary_ends_at(&opts.out_dir.join("summary.toml"), &sha, ck.step);
                 Some(ck)
             }
             None => {
@@ -247,12 +264,14 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
         None
     };
 
-    let (mut sim, mut next_output) = match resumed {
+    let mut initial_state = None;
+    let (mut sim, mut next_output, mut phases) = match resumed {
         Some(ck) => {
             let mut config = setup.solver;
             config.h_min_m = ck.h_min_m;
             config.h_max_m = ck.h_max_m;
             resumed_from_step = Some(ck.step);
+            initial_state = Some(ck.initial);
             // Drop log rows written after the checkpoint; they will be written again.
             let kept = std::fs::read_to_string(&out.log)
                 .unwrap_or_default()
@@ -274,7 +293,7 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
                 kept
             };
             write_atomic(&out.log, kept.as_bytes()).map_err(io_err(&out.log))?;
-            let sim = Simulation::restore(
+            let mut sim = Simulation::restore(
                 ck.particles,
                 setup.materials,
                 setup.solids,
@@ -284,13 +303,18 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
                 ck.derivatives,
                 setup.porosity,
                 setup.artificial_stress,
-            );
-            (sim, ck.next_output)
+            )
+            .map_err(|source| RunError::Solver {
+                source,
+                snapshot: out.checkpoints.clone(),
+            })?;
+            let phases = RunPhases::resume(&mut sim, &scenario, &opts.out_dir)?;
+            (sim, ck.next_output, phases)
         }
         None => {
             let initial = setup.particles.clone();
             let materials = setup.materials.clone();
-            let sim = match Simulation::with_models(
+            let mut sim = match Simulation::with_models(
                 setup.particles,
                 setup.materials,
                 setup.solids,
@@ -304,28 +328,35 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
                     return Err(RunError::Solver { source, snapshot });
                 }
             };
+            let relax_bar = progress_bar(opts.progress);
+            let phases = RunPhases::start(
+                &mut sim,
+                &scenario,
+                target_summary.as_ref(),
+                &opts.out_dir,
+                |t| relax_bar.set_message(format!("relaxation: t = {t:.4e} s")),
+            );
+            relax_bar.finish_and_clear();
+            let mut phases = match phases {
+                Ok(p) => p,
+                Err(e) => {
+                    out.snapshot(&sim, 0)?;
+                    return Err(e.into());
+                }
+            };
             write_atomic(&out.log, format!("{LOG_HEADER}\n").as_bytes())
                 .map_err(io_err(&out.log))?;
             out.append_log(&log_row(&sim, None))?;
             out.snapshot(&sim, 0)?;
+            phases.at_output(&sim)?;
             snapshots_written += 1;
-            (sim, 1)
+            (sim, 1, phases)
         }
     };
-    let initial = Conserved::of(&sim.particles);
+    let initial = initial_state.unwrap_or_else(|| sim.conserved());
     let start_step = sim.step;
 
-    let bar = if opts.progress {
-        let b = indicatif::ProgressBar::new(1_000_000);
-        if let Ok(style) = indicatif::ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:30}] {percent:>3}% ETA {eta_precise} {msg}",
-        ) {
-            b.set_style(style.progress_chars("=> "));
-        }
-        b
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
+    let bar = progress_bar(opts.progress);
 
     let ck_steps = scenario.output.checkpoint_every_steps;
     let ck_minutes = scenario.output.checkpoint_every_minutes;
@@ -339,6 +370,7 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
             next_output,
             h_min_m: sim.config.h_min_m,
             h_max_m: sim.config.h_max_m,
+            initial,
             particles: sim.particles.clone(),
             derivatives: sim.derivatives().clone(),
         };
@@ -347,9 +379,11 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
         Ok(())
     };
 
+    let mut stopped_on_plateau = false;
     while sim.time_s < end {
         let target = output_time(next_output);
-        let limit = match sim.advance(target - sim.time_s) {
+        let ceiling = (target - sim.time_s).min(phases.ceiling_s(sim.time_s));
+        let limit = match sim.advance(ceiling) {
             Ok(l) => l,
             Err(source) => {
                 // A collapsing step leaves the state untouched; a non-finite state is written
@@ -359,13 +393,23 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
                 return Err(RunError::Solver { source, snapshot });
             }
         };
-        if limit.limiter == Limiter::Output || sim.time_s >= target {
+        let at_output = sim.time_s >= target
+            || (limit.limiter == Limiter::Output && target - sim.time_s <= 1e-12 * target.abs());
+        if at_output {
             // Land exactly on the output time (no accumulated round-off in t).
             sim.time_s = target;
+        }
+        if let Err(e) = phases.after_step(&mut sim) {
+            out.snapshot(&sim, next_output)?;
+            bar.abandon();
+            return Err(e.into());
+        }
+        if at_output {
             out.snapshot(&sim, next_output)?;
             snapshots_written += 1;
             next_output += 1;
             out.append_log(&log_row(&sim, Some(&limit)))?;
+            stopped_on_plateau = phases.at_output(&sim)?;
         } else if sim.step % scenario.output.log_every_steps == 0 {
             out.append_log(&log_row(&sim, Some(&limit)))?;
         }
@@ -380,9 +424,16 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
             "t = {:.4e} s  step {}  dt = {:.3e} s ({})",
             sim.time_s, sim.step, limit.dt_s, limit.limiter
         ));
+        if stopped_on_plateau {
+            eprintln!(
+                "note: beta and the ejected mass reached a plateau at t = {:.4e} s; stopping",
+                sim.time_s
+            );
+            break;
+        }
     }
     bar.finish_and_clear();
-    if checkpointing {
+    if checkpointing && !already_finished {
         save_checkpoint(&sim, next_output)?;
     }
 
@@ -398,17 +449,83 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
         particle_steps_per_s: steps_here as f64 * sim.particles.len() as f64
             / wall_time_s.max(1e-9),
         initial,
-        last: Conserved::of(&sim.particles),
+        last: sim.conserved(),
+        stopped_on_plateau,
+        already_finished,
     };
-    write_summary(&opts.out_dir, scenario_path, &sha, &scenario, opts, &report)?;
+    if !already_finished {
+        let extras = SummaryExtras {
+            target: target_summary.as_ref(),
+            relaxation: phases.relaxation(),
+            impact: phases.impact_report(),
+        };
+        write_summary(
+            &opts.out_dir,
+            scenario_path,
+            &sha,
+            &scenario,
+            opts,
+            &report,
+            &extras,
+        )?;
+    }
     Ok(report)
+}
+
+/// The progress bar of a run on stderr (hidden unless `shown`).
+fn progress_bar(shown: bool) -> indicatif::ProgressBar {
+    if !shown {
+        return indicatif::ProgressBar::hidden();
+    }
+    let b = indicatif::ProgressBar::new(1_000_000);
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{elapsed_precise} [{bar:30}] {percent:>3}% ETA {eta_precise} {msg}",
+    ) {
+        b.set_style(style.progress_chars("=> "));
+    }
+    b
+}
+
+/// Whether `path` is a readable summary of a run of the scenario with SHA-256 `sha` that
+/// ended at `step`.
+fn summary_ends_at(path: &Path, sha: &[u8; 32], step: u64) -> bool {
+    let Some(t) = std::fs::read_to_string(path)
+        .ok()
+        .and_then(|t| t.parse::<toml::Table>().ok())
+    else {
+        return false;
+    };
+    let same_scenario = t
+        .get("provenance")
+        .and_then(|p| p.get("scenario_sha256"))
+        .and_then(|s| s.as_str())
+        .is_some_and(|s| s == hex(sha));
+    let steps = t
+        .get("run")
+        .and_then(|r| r.get("steps"))
+        .and_then(|s| s.as_integer());
+    same_scenario && steps.and_then(|s| u64::try_from(s).ok()) == Some(step)
 }
 
 #[derive(serde::Serialize)]
 struct Summary<'a> {
     provenance: Provenance,
     run: &'a RunReport,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    target: Option<&'a TargetSummary>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    relaxation: Option<RelaxationReport>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    impact: Option<ImpactReport>,
     settings: &'a Scenario,
+}
+
+/// The parts of the summary beyond the run itself: the built target, the relaxation and the
+/// impact outputs (absent for runs without them).
+struct SummaryExtras<'a> {
+    target: Option<&'a TargetSummary>,
+    relaxation: Option<RelaxationReport>,
+    impact: Option<ImpactReport>,
 }
 
 #[derive(serde::Serialize)]
@@ -429,6 +546,7 @@ fn write_summary(
     scenario: &Scenario,
     opts: &RunOptions,
     report: &RunReport,
+    extras: &SummaryExtras,
 ) -> Result<(), RunError> {
     let summary = Summary {
         provenance: Provenance {
@@ -441,6 +559,9 @@ fn write_summary(
             snapshot_format: opts.format.unwrap_or(scenario.output.format),
         },
         run: report,
+        target: extras.target,
+        relaxation: extras.relaxation,
+        impact: extras.impact.clone(),
         settings: scenario,
     };
     let path = out_dir.join("summary.toml");

@@ -80,6 +80,14 @@ impl Eos {
     }
 }
 
+impl Eos {
+    /// False for laws in which u does not enter P (Murnaghan, the late-stage law): the
+    /// time-step control then ignores the energy change.
+    pub fn depends_on_internal_energy(&self) -> bool {
+        !matches!(self, Eos::Murnaghan(_))
+    }
+}
+
 impl EquationOfState for Eos {
     fn pressure_sound_speed(&self, density_kgm3: f64, specific_energy_jkg: f64) -> (f64, f64) {
         match self {

@@ -9,7 +9,11 @@
 //!   E_Y = 9KG/(3K + G); ε = 0 once D = 1, and compression (σ1 ≤ 0) gives ε ≤ 0: no damage.
 //! - Growth: d(D^{1/3})/dt = n_act c_g/R_s with c_g = 0.4√((K + 4G(1 − D)/3)/ρ), R_s = h, and
 //!   D^{1/3} ≤ (n_act/n_flaws)^{1/3}; damage never heals.
-//! - Effect: P < 0 → (1 − D)P; S → (1 − D)S only for strength models without Collins damage.
+//! - Effect: P < 0 → (1 − D)P; without Collins strength the yield strength is (1 − D)Y (the
+//!   von Mises model), so a fully damaged particle carries neither tension nor shear.
+//!
+//! The coupling to the solver (damage field, per-step growth, time-step limit) is in
+//! [`super::damage`].
 
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
@@ -42,6 +46,12 @@ pub struct Weibull {
     /// Crack speed as a fraction of the longitudinal sound speed (default 0.4).
     #[serde(default = "default_crack_speed_fraction")]
     pub crack_speed_fraction: f64,
+    /// Seed of the flaw draw (default 0): a run's flaws follow from it, so a resumed run
+    /// regenerates the same flaws. Material index k of a run draws from
+    /// `seed + k·0x9E37_79B9_7F4A_7C15` (wrapping), so two materials sharing a seed still get
+    /// independent flaws.
+    #[serde(default)]
+    pub seed: u64,
 }
 
 /// Flaws could not be distributed.
@@ -117,6 +127,7 @@ impl Weibull {
             m,
             max_flaws_per_particle: default_max_flaws(),
             crack_speed_fraction: default_crack_speed_fraction(),
+            seed: 0,
         }
     }
 
@@ -305,12 +316,6 @@ pub fn damaged_pressure_pa(pressure_pa: f64, damage: f64) -> f64 {
     }
 }
 
-/// Damaged deviatoric stress (1 − D)S, for strength models without damage-dependent yield.
-#[inline]
-pub fn damaged_deviator(s: &Tensor3, damage: f64) -> Tensor3 {
-    tensor::scale(s, 1.0 - damage.clamp(0.0, 1.0))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -320,6 +325,7 @@ mod tests {
         m: 8.5,
         max_flaws_per_particle: 32,
         crack_speed_fraction: 0.4,
+        seed: 0,
     };
 
     #[test]
@@ -471,7 +477,6 @@ mod tests {
         assert_eq!(local_strain(1e6, 1.0, 1e9), 0.0);
         assert_eq!(damaged_pressure_pa(-1e6, 0.25), -0.75e6);
         assert_eq!(damaged_pressure_pa(1e6, 1.0), 1e6);
-        assert_eq!(damaged_deviator(&tensor::IDENTITY, 0.5)[1][1], 0.5);
         assert_eq!(max_damage_cuberoot(1, 8), 0.5);
         assert_eq!(max_damage_cuberoot(0, 0), 0.0);
         // Δt limit: d = 0 gives 0.7·0.15/ḋ = 0.105/ḋ; d = 0.5 gives 0.15/ḋ; no growth, no limit.

@@ -11,9 +11,11 @@
 
 mod barnes_hut;
 mod direct;
+mod field;
 
 pub use barnes_hut::Octree;
 pub use direct::accelerations_direct;
+pub use field::{GravityField, GravityModel};
 
 /// Gravitational constant (CODATA 2018), m³ kg⁻¹ s⁻².
 pub const G_SI: f64 = 6.674_30e-11;

@@ -3,20 +3,23 @@
 //! Layout (little-endian): magic `EJCKPT\0\0`, format version `u32`, payload length `u64`,
 //! payload, SHA-256 of the payload (32 bytes). The payload holds the scenario's SHA-256 (a
 //! checkpoint only resumes the scenario that wrote it), step, time, output counter, h bounds,
-//! every particle field and the derivatives at the stored state, so that resuming repeats the
-//! uninterrupted run bit for bit. Files are `DIR/checkpoints/NNNNNNNNNN.ckpt`, written atomically.
+//! the conservation diagnostics of the run's initial state (so that a resumed run reports the
+//! true start, not the checkpoint's), every particle field and the derivatives at the stored
+//! state, so that resuming repeats the uninterrupted run bit for bit. Files are `DIR/checkpoints/NNNNNNNNNN.ckpt`, written atomically.
 
 use std::path::{Path, PathBuf};
 
 use sha2::{Digest, Sha256};
 
+use crate::sph::conservation::Conserved;
 use crate::sph::derivatives::Derivatives;
 use crate::sph::particles::{ModelField, Particles};
 
 /// File magic.
 pub const MAGIC: &[u8; 8] = b"EJCKPT\0\0";
-/// Current format version; readers reject any other.
-pub const VERSION: u32 = 2;
+/// Current format version; readers reject any other. Version 2 added the stress rate,
+/// version 3 the initial conservation diagnostics.
+pub const VERSION: u32 = 3;
 
 /// Everything a run needs to continue.
 #[derive(Clone, Debug, PartialEq)]
@@ -33,6 +36,8 @@ pub struct Checkpoint {
     pub h_min_m: f64,
     /// Upper bound on h, m.
     pub h_max_m: f64,
+    /// Conservation diagnostics of the run's state at t = 0.
+    pub initial: Conserved,
     /// Particle state.
     pub particles: Particles,
     /// Derivatives at the stored state.
@@ -130,6 +135,15 @@ pub fn encode(c: &Checkpoint) -> Vec<u8> {
     w.u64(c.next_output);
     w.f64(c.h_min_m);
     w.f64(c.h_max_m);
+    let i = &c.initial;
+    w.f64(i.mass_kg);
+    w.f64s(&i.momentum_kgms);
+    w.f64s(&i.angular_momentum_kgm2s);
+    w.f64(i.kinetic_energy_j);
+    w.f64(i.internal_energy_j);
+    w.f64(i.gravitational_energy_j);
+    w.f64(i.total_energy_j);
+    w.f64(i.momentum_scale_kgms);
     w.u64(n as u64);
     w.vec3s(&p.position_m);
     w.vec3s(&p.velocity_ms);
@@ -201,6 +215,17 @@ pub fn decode(bytes: &[u8]) -> Result<Checkpoint, CheckpointError> {
     let next_output = r.u64()?;
     let h_min_m = r.f64()?;
     let h_max_m = r.f64()?;
+    // A struct literal (no `..Default`), so a new diagnostic cannot be forgotten here.
+    let initial = Conserved {
+        mass_kg: r.f64()?,
+        momentum_kgms: [r.f64()?, r.f64()?, r.f64()?],
+        angular_momentum_kgm2s: [r.f64()?, r.f64()?, r.f64()?],
+        kinetic_energy_j: r.f64()?,
+        internal_energy_j: r.f64()?,
+        gravitational_energy_j: r.f64()?,
+        total_energy_j: r.f64()?,
+        momentum_scale_kgms: r.f64()?,
+    };
     let n = r.len()?;
     let position_m = r.vec3s(n)?;
     let velocity_ms = r.vec3s(n)?;
@@ -260,6 +285,7 @@ pub fn decode(bytes: &[u8]) -> Result<Checkpoint, CheckpointError> {
         next_output,
         h_min_m,
         h_max_m,
+        initial,
         particles: Particles {
             position_m,
             velocity_ms,
@@ -362,6 +388,16 @@ mod tests {
             next_output: 3,
             h_min_m: 0.001,
             h_max_m: 1.0,
+            initial: Conserved {
+                mass_kg: 1.0,
+                momentum_kgms: [0.5, -0.0, 1e-300],
+                angular_momentum_kgm2s: [1.0, 2.0, 3.0],
+                kinetic_energy_j: 4.0,
+                internal_energy_j: 5.0,
+                gravitational_energy_j: -6.0,
+                total_energy_j: 3.0,
+                momentum_scale_kgms: 7.0,
+            },
             particles: p,
             derivatives: Derivatives {
                 acceleration_ms2: vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]],
@@ -396,10 +432,10 @@ mod tests {
             Err(CheckpointError::Corrupt(_))
         ));
         let mut v2 = bytes.clone();
-        v2[8] = 1;
+        v2[8] = 2;
         assert!(matches!(
             decode(&v2),
-            Err(CheckpointError::Version { found: 1 })
+            Err(CheckpointError::Version { found: 2 })
         ));
         assert!(matches!(
             decode(b"hello world, not a checkpoint"),

@@ -1,7 +1,11 @@
-//! Files a run writes: snapshots (`vtu`, `csv`), checkpoints, and the atomic-write helper.
+//! Files a run writes: snapshots (`vtu`, `csv`, and `h5part` with the `hdf5` feature),
+//! checkpoints, the output folder's bookkeeping, and the atomic-write helper.
 
 pub mod checkpoint;
 pub mod csv;
+#[cfg(feature = "hdf5")]
+pub mod h5part;
+pub mod out_dir;
 pub mod vtu;
 
 use std::io::Write;
@@ -26,6 +30,38 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         let _ = std::fs::remove_file(&tmp);
     }
     result
+}
+
+/// Writes snapshot `index` of `particles` at `time_s` to `path` in `format`, atomically.
+/// `material_names[k]` names material index k.
+pub fn write_snapshot(
+    path: &Path,
+    format: crate::sph::scenario::SnapshotFormat,
+    particles: &crate::sph::particles::Particles,
+    material_names: &[&str],
+    index: u64,
+    time_s: f64,
+) -> std::io::Result<()> {
+    use crate::sph::scenario::SnapshotFormat;
+    let text = match format {
+        SnapshotFormat::Csv => csv::render(particles, material_names),
+        SnapshotFormat::Vtu => vtu::render(particles, time_s),
+        #[cfg(feature = "hdf5")]
+        SnapshotFormat::Hdf5 => {
+            return h5part::write(path, particles, material_names, index, time_s)
+                .map_err(std::io::Error::other);
+        }
+        #[cfg(not(feature = "hdf5"))]
+        SnapshotFormat::Hdf5 => {
+            // Scenario validation and `--format` parsing refuse it first; this is the
+            // library-level guard for callers that build `RunOptions` themselves.
+            return Err(std::io::Error::other(format!(
+                "snapshot {index}: {}",
+                crate::sph::scenario::HDF5_UNAVAILABLE
+            )));
+        }
+    };
+    write_atomic(path, text.as_bytes())
 }
 
 /// Names of the material indices, for writers.

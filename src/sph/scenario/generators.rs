@@ -1,4 +1,4 @@
-//! Built-in initial conditions: lattice in a box/sphere/ellipsoid, 1D shock tube, blast.
+//! Built-in initial conditions: lattice in a box/sphere/ellipsoid/annulus, 1D shock tube, blast.
 
 use serde::{Deserialize, Serialize};
 
@@ -73,6 +73,20 @@ pub enum Region {
         /// Semi-axes along x, y, z, m.
         semi_axes_m: [f64; 3],
     },
+    /// Annulus (2D; in 3D a spherical shell, in 1D two segments): lattice points
+    /// `center + iΔ` with `inner_radius_m ≤ |x − center| < outer_radius_m`, a square lattice
+    /// cut to the ring as in the colliding-rings test (Gray, Monaghan & Swift 2001). Points on
+    /// the outer circle are left out (as in the PySPH rings example): each would stick out of
+    /// the rim as a lone tip with three neighbours, and two rings colliding tip to tip pinch
+    /// those two particles off.
+    Annulus {
+        /// Centre, m.
+        center_m: [f64; 3],
+        /// Inner radius (0 gives a full disc), m.
+        inner_radius_m: f64,
+        /// Outer radius, m.
+        outer_radius_m: f64,
+    },
 }
 
 impl Region {
@@ -103,6 +117,22 @@ impl Region {
                 }
                 Ok(())
             }
+            Region::Annulus {
+                center_m,
+                inner_radius_m,
+                outer_radius_m,
+            } => {
+                finite3(&p, "center_m", center_m)?;
+                non_negative(&p, "inner_radius_m", *inner_radius_m)?;
+                positive(&p, "outer_radius_m", *outer_radius_m)?;
+                if outer_radius_m <= inner_radius_m {
+                    return Err((
+                        format!("{p}.outer_radius_m"),
+                        format!("{outer_radius_m} must exceed inner_radius_m = {inner_radius_m}"),
+                    ));
+                }
+                Ok(())
+            }
         }
     }
 
@@ -127,6 +157,12 @@ impl Region {
                 center_m,
                 semi_axes_m,
             } => Self::centred(dim, dx, center_m, semi_axes_m),
+            // The disc of the outer radius; the hole is cut out below.
+            Region::Annulus {
+                center_m,
+                outer_radius_m,
+                ..
+            } => Self::centred(dim, dx, center_m, &[*outer_radius_m; 3]),
         };
         let mut out = Vec::new();
         for k in 0..count[2] {
@@ -146,6 +182,20 @@ impl Region {
                     out.push(x);
                 }
             }
+        }
+        if let Region::Annulus {
+            center_m,
+            inner_radius_m,
+            outer_radius_m,
+        } = self
+        {
+            // Relative slack so that points on a circle count as on it despite rounding.
+            let inner2 = inner_radius_m * inner_radius_m * (1.0 - 1e-12);
+            let outer2 = outer_radius_m * outer_radius_m * (1.0 - 1e-12);
+            out.retain(|x| {
+                let r2 = (0..dim).map(|a| (x[a] - center_m[a]).powi(2)).sum::<f64>();
+                (inner2..outer2).contains(&r2)
+            });
         }
         out
     }
@@ -425,6 +475,68 @@ mod tests {
         assert_eq!(pts.len(), 20 * 10);
         assert!(pts.iter().all(|x| x[2] == 0.0));
         assert!((pts[0][0] - 0.025).abs() < 1e-15);
+    }
+
+    #[test]
+    fn annulus_is_the_lattice_between_the_radii() {
+        let dx = 0.1;
+        let ring = Region::Annulus {
+            center_m: [-4.2, 0.0, 0.0],
+            inner_radius_m: 3.0,
+            outer_radius_m: 4.0,
+        };
+        let pts = ring.points(2, dx);
+        // Area π(4² − 3²) = 7π over Δ² = 0.01: 2199 cells.
+        let expect = 7.0 * std::f64::consts::PI / (dx * dx);
+        assert!(
+            (pts.len() as f64 / expect - 1.0).abs() < 0.01,
+            "{} vs {expect}",
+            pts.len()
+        );
+        // Mirror symmetric about both axes through the centre, so the count is a multiple of 4
+        // (no lattice point lies on the axes' crossing, which is in the hole).
+        assert_eq!(pts.len() % 4, 0);
+        for x in &pts {
+            let r = ((x[0] + 4.2).powi(2) + x[1].powi(2)).sqrt();
+            assert!((3.0 - 1e-9..=4.0 + 1e-9).contains(&r), "r = {r}");
+            assert_eq!(x[2], 0.0);
+        }
+        // Lattice points on the inner circle are kept, those on the outer one left out.
+        let on_axis = |xe: f64| {
+            pts.iter()
+                .any(|x| (x[0] - xe).abs() < 1e-9 && x[1].abs() < 1e-9)
+        };
+        assert!(on_axis(-7.2) && on_axis(-1.2));
+        assert!(!on_axis(-8.2) && !on_axis(-0.2));
+        assert!(on_axis(-8.1) && on_axis(-0.3));
+        // A zero inner radius is the full disc less its rim points; the radii are checked.
+        let disc = Region::Annulus {
+            center_m: [0.0; 3],
+            inner_radius_m: 0.0,
+            outer_radius_m: 0.55,
+        };
+        let sphere = Region::Sphere {
+            center_m: [0.0; 3],
+            radius_m: 0.55,
+        };
+        assert_eq!(disc.points(2, dx), sphere.points(2, dx));
+        let bad = Region::Annulus {
+            center_m: [0.0; 3],
+            inner_radius_m: 2.0,
+            outer_radius_m: 1.0,
+        };
+        let (key, msg) = bad.validate("initial[0]", 2).unwrap_err();
+        assert_eq!(key, "initial[0].region.outer_radius_m");
+        assert!(msg.contains("inner_radius_m"), "{msg}");
+        let neg = Region::Annulus {
+            center_m: [0.0; 3],
+            inner_radius_m: -1.0,
+            outer_radius_m: 1.0,
+        };
+        assert_eq!(
+            neg.validate("b", 2).unwrap_err().0,
+            "b.region.inner_radius_m"
+        );
     }
 
     #[test]

@@ -6,6 +6,7 @@
 
 mod generators;
 mod particle_file;
+mod target_ic;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -18,13 +19,17 @@ pub use particle_file::{FileSpec, read_particle_file};
 use super::artificial_stress::ArtificialStress;
 use super::derivatives::{DensityMode, RhsConfig};
 use super::eos::Eos;
+use super::gravity::GravityModel;
 use super::integrator::{SolverConfig, TimeStepConfig, h_factor_for_neighbours};
 use super::interactions::ViscosityParams;
 use super::kernel::{Kernel, KernelKind};
+use super::late_stage::LateStage;
 use super::material::{Material, SolidParams};
 use super::material_table::{SolidMaterial, SphMaterial};
 use super::particles::Particles;
 use super::porosity::PAlpha;
+use super::relaxation::Relaxation;
+pub use target_ic::TargetSummary;
 
 /// Snapshot file format.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -35,18 +40,31 @@ pub enum SnapshotFormat {
     Vtu,
     /// One row per particle with a header line.
     Csv,
+    /// HDF5 in the H5Part layout (`io::h5part`); only in builds with the `hdf5` feature. The
+    /// variant always exists so that a scenario asking for it gets a clear error, not a
+    /// parse failure.
+    Hdf5,
 }
+
+/// Why `hdf5` snapshots are refused by a build without the `hdf5` feature.
+pub const HDF5_UNAVAILABLE: &str = "`hdf5` snapshots need a build with the optional HDF5 \
+     support: rebuild with `cargo build --release --features hdf5` (needs the system HDF5 \
+     library, e.g. Debian's libhdf5-dev), or use `vtu` or `csv`";
 
 impl std::str::FromStr for SnapshotFormat {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "vtu" => Ok(SnapshotFormat::Vtu),
-            "csv" => Ok(SnapshotFormat::Csv),
-            _ => Err(format!(
-                "unknown snapshot format `{s}` (expected `vtu` or `csv`)"
-            )),
-        }
+        let format = match s {
+            "vtu" => SnapshotFormat::Vtu,
+            "csv" => SnapshotFormat::Csv,
+            "hdf5" => SnapshotFormat::Hdf5,
+            _ => {
+                return Err(format!(
+                    "unknown snapshot format `{s}` (expected `vtu`, `csv` or `hdf5`)"
+                ));
+            }
+        };
+        format.available().map(|()| format)
     }
 }
 
@@ -56,9 +74,23 @@ impl SnapshotFormat {
         match self {
             SnapshotFormat::Vtu => "vtu",
             SnapshotFormat::Csv => "csv",
+            SnapshotFormat::Hdf5 => "h5part",
+        }
+    }
+
+    /// `Ok` when this build can write the format; otherwise why not.
+    pub fn available(self) -> Result<(), String> {
+        if self == SnapshotFormat::Hdf5 && !cfg!(feature = "hdf5") {
+            Err(HDF5_UNAVAILABLE.to_string())
+        } else {
+            Ok(())
         }
     }
 }
+
+/// Most snapshots a run may write: a guard against an `interval_s` typo (ms for s) that
+/// would fill the disk.
+pub const MAX_SNAPSHOTS: u64 = 100_000;
 
 /// A whole scenario file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -79,6 +111,18 @@ pub struct Scenario {
     pub materials: BTreeMap<String, MaterialSpec>,
     /// Initial conditions (`[[initial]]`), concatenated in file order.
     pub initial: Vec<InitialCondition>,
+    /// Gravity (`[gravity]`, `type = "uniform" | "self"`; none by default).
+    #[serde(default, skip_serializing_if = "GravityModel::is_none")]
+    pub gravity: GravityModel,
+    /// Damped relaxation before t = 0 (`[relaxation]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub relaxation: Option<Relaxation>,
+    /// Late-stage fast integration (`[late_stage]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub late_stage: Option<LateStage>,
+    /// An impact: projectile, ejecta removal, impact diagnostics (`[impact]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub impact: Option<crate::impact::ImpactSpec>,
 }
 
 /// `[run]`.
@@ -130,7 +174,8 @@ impl Default for SphSection {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct OutputSection {
-    /// Snapshot format (`vtu` or `csv`); `--format` overrides it.
+    /// Snapshot format (`vtu`, `csv`, or `hdf5` in builds with the `hdf5` feature);
+    /// `--format` overrides it.
     pub format: SnapshotFormat,
     /// Simulated time between snapshots, s; without it only the initial and final states.
     pub interval_s: Option<f64>,
@@ -190,6 +235,23 @@ pub enum InitialCondition {
     Blast(BlastSpec),
     /// Particles read from a csv file.
     File(FileSpec),
+    /// A rubble-pile target ellipsoid of matrix and boulders (`crate::target`).
+    Target(TargetInitial),
+}
+
+/// `[[initial]] type = "target"`: the target builder's spec plus the materials it fills.
+/// The builder's grain density and porosities also set those materials' EOS reference density
+/// (ρ0 = grain density) and P-α distension α0 = 1/(1 − φ), so the particle densities and the
+/// material models agree.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TargetInitial {
+    /// Material of the matrix particles.
+    pub matrix_material: String,
+    /// Material of the boulder particles.
+    pub boulder_material: String,
+    /// The target (`[initial.target]`, the schema of data/dimorphos.toml's `[target]`).
+    pub target: crate::target::TargetSpec,
 }
 
 /// A scenario could not be read, parsed or built.
@@ -250,6 +312,8 @@ pub struct Setup {
     pub porosity: Vec<Option<PAlpha>>,
     /// Artificial-stress settings of `[sph]` (disabled by default).
     pub artificial_stress: ArtificialStress,
+    /// The built target, when an `[[initial]]` block is a `target`.
+    pub target: Option<TargetSummary>,
 }
 
 impl Scenario {
@@ -329,8 +393,35 @@ impl Scenario {
         if let Some(v) = ts.dt_max_s {
             positive("time_step.dt_max_s", v)?;
         }
+        if let Some(max) = ts.dt_max_s
+            && ts.dt_min_s > max
+        {
+            return Err(bad(
+                "time_step.dt_min_s",
+                format!(
+                    "{} exceeds time_step.dt_max_s = {max}: need dt_min_s ≤ dt_max_s",
+                    ts.dt_min_s
+                ),
+            ));
+        }
+        self.output
+            .format
+            .available()
+            .map_err(|e| bad("output.format", e))?;
         if let Some(v) = self.output.interval_s {
             positive("output.interval_s", v)?;
+            // Counted as the run counts them (t_k = k·interval_s up to the end time).
+            let snapshots = (self.run.end_time_s / v).ceil() + 1.0;
+            if snapshots > MAX_SNAPSHOTS as f64 {
+                return Err(bad(
+                    "output.interval_s",
+                    format!(
+                        "{v} s gives {snapshots:.0} snapshots up to run.end_time_s = {} s, \
+                         more than the limit of {MAX_SNAPSHOTS}; choose a larger interval",
+                        self.run.end_time_s
+                    ),
+                ));
+            }
         }
         if self.output.log_every_steps == 0 {
             return Err(bad("output.log_every_steps", "must be ≥ 1".into()));
@@ -368,14 +459,14 @@ impl Scenario {
                 solid
                     .validate()
                     .map_err(|e| bad(&format!("{key}.solid"), e.to_string()))?;
-                // Fracture has a model file but is not yet integrated: refuse it rather than
-                // run a brittle material as an intact one.
-                if solid.fracture.is_some() {
+                // Damage acts through the strength model and E_Y needs G: without them
+                // fracture would be silently inert.
+                if solid.fracture.is_some()
+                    && (solid.strength.is_none() || solid.shear_modulus_pa <= 0.0)
+                {
                     return Err(bad(
                         &format!("{key}.solid.fracture"),
-                        "is not yet coupled to the solver (only shear_modulus_pa, strength, \
-                         porosity and initial_damage act); use a material without it"
-                            .into(),
+                        "needs a `strength` model and shear_modulus_pa > 0".into(),
                     ));
                 }
             }
@@ -399,15 +490,22 @@ impl Scenario {
         }
         for (k, ic) in self.initial.iter().enumerate() {
             let prefix = format!("initial[{k}]");
-            let material = match ic {
-                InitialCondition::Lattice(s) => &s.material,
-                InitialCondition::ShockTube(s) => &s.material,
-                InitialCondition::Blast(s) => &s.material,
-                InitialCondition::File(s) => &s.material,
+            let names: Vec<(&str, &String)> = match ic {
+                InitialCondition::Lattice(s) => vec![("material", &s.material)],
+                InitialCondition::ShockTube(s) => vec![("material", &s.material)],
+                InitialCondition::Blast(s) => vec![("material", &s.material)],
+                InitialCondition::File(s) => vec![("material", &s.material)],
+                InitialCondition::Target(s) => vec![
+                    ("matrix_material", &s.matrix_material),
+                    ("boulder_material", &s.boulder_material),
+                ],
             };
-            if !self.materials.contains_key(material) {
+            for (field, material) in names {
+                if self.materials.contains_key(material) {
+                    continue;
+                }
                 return Err(bad(
-                    &format!("{prefix}.material"),
+                    &format!("{prefix}.{field}"),
                     format!(
                         "`{material}` is not defined under [materials] (defined: {})",
                         self.materials
@@ -423,8 +521,41 @@ impl Scenario {
                 InitialCondition::ShockTube(s) => s.validate(&prefix, self.run.dimension),
                 InitialCondition::Blast(s) => s.validate(&prefix, self.run.dimension),
                 InitialCondition::File(_) => Ok(()),
+                InitialCondition::Target(s) => {
+                    if self.run.dimension != 3 {
+                        Err((
+                            format!("{prefix}.type"),
+                            "a target needs run.dimension = 3".to_string(),
+                        ))
+                    } else {
+                        s.target
+                            .validate()
+                            .map_err(|e| (format!("{prefix}.target"), e.to_string()))
+                    }
+                }
             }
             .map_err(|(key, message)| bad(&key, message))?;
+        }
+        self.gravity
+            .validate()
+            .map_err(|e| bad("gravity", e.to_string()))?;
+        if let Some(r) = &self.relaxation {
+            r.validate().map_err(|e| bad("relaxation", e.to_string()))?;
+        }
+        if let Some(l) = &self.late_stage {
+            l.validate().map_err(|e| bad("late_stage", e.to_string()))?;
+        }
+        if let Some(i) = &self.impact {
+            i.projectile
+                .validate()
+                .map_err(|e| bad("impact.projectile", e.to_string()))?;
+            let f = i.removal.radius_factor;
+            if !(f.is_finite() && f > 1.0) {
+                return Err(bad(
+                    "impact.removal.radius_factor",
+                    format!("{f} must be finite and > 1"),
+                ));
+            }
         }
         Ok(())
     }
@@ -475,8 +606,21 @@ impl Scenario {
         }
         let index_of = |m: &str| names.iter().position(|n| n.as_str() == m).unwrap_or(0) as u16;
         let mut particles = Particles::default();
+        let mut target = None;
         for (k, ic) in self.initial.iter().enumerate() {
             let block = match ic {
+                InitialCondition::Target(s) => target_ic::generate(
+                    s,
+                    h_factor,
+                    index_of(&s.matrix_material),
+                    index_of(&s.boulder_material),
+                    &mut materials,
+                    &mut porosity,
+                )
+                .map(|(p, summary)| {
+                    target = Some(summary);
+                    p
+                }),
                 InitialCondition::Lattice(s) => s.generate(dim, h_factor, index_of(&s.material)),
                 InitialCondition::ShockTube(s) => s.generate(h_factor, index_of(&s.material)),
                 InitialCondition::Blast(s) => s.generate(dim, h_factor, index_of(&s.material)),
@@ -533,6 +677,7 @@ impl Scenario {
             solids,
             porosity,
             artificial_stress: self.sph.artificial_stress,
+            target,
         })
     }
 }
@@ -662,7 +807,7 @@ path = "p.csv"
     }
 
     #[test]
-    fn solid_parameters_give_strength_and_uncoupled_models_are_refused() {
+    fn solid_parameters_give_strength_and_inert_fracture_is_refused() {
         let text = r#"
 [run]
 dimension = 3
@@ -734,13 +879,26 @@ internal_energy_jkg = 0.0
             .unwrap();
         let pa = setup.porosity[0].expect("regolith porosity");
         assert!((pa.alpha0 - 1.0 / 0.6).abs() < 1e-12);
-        // A built-in with fracture is refused, naming the key.
+        // A built-in with fracture carries its Weibull flaws into the strength table.
         let brittle = text.replace(
             "library = \"aluminium-projectile\"",
             "library = \"boulder-rock\"",
         );
-        let e = Scenario::from_toml(&brittle, path).unwrap_err().to_string();
-        assert!(e.contains("materials.al.solid.fracture"), "{e}");
+        let setup = Scenario::from_toml(&brittle, path)
+            .unwrap()
+            .build(path, Path::new("."))
+            .unwrap();
+        let w = setup.solids[0].as_ref().unwrap().fracture.expect("flaws");
+        assert_eq!((w.m, w.seed), (16.0, 0));
+        // Fracture without a strength model would be inert: refused, naming the key.
+        let inert = text.replace(
+            "strength = { type = \"drucker-prager\", cohesion_pa = 1e5, friction = 0.55, \
+             yield_limit_pa = 1e9 }",
+            "fracture = { k_per_m3 = 1e30, m = 9.0, seed = 7 }",
+        );
+        assert!(inert.contains("seed = 7"), "{inert}");
+        let e = Scenario::from_toml(&inert, path).unwrap_err().to_string();
+        assert!(e.contains("materials.rock.solid.fracture"), "{e}");
         // A bad solid parameter names the key.
         let bad = text.replace("shear_modulus_pa = 22.7e9", "shear_modulus_pa = -1.0");
         let e = Scenario::from_toml(&bad, path).unwrap_err().to_string();

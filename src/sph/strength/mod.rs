@@ -166,11 +166,13 @@ impl StrengthModel {
     }
 
     /// The pressure after the model's treatment of tension (physics.md §5): the Collins
-    /// tension release, the Drucker–Prager cap P ≥ −Y0; von Mises leaves P alone (its tension
-    /// is limited by fracture, physics.md §6).
+    /// tension release, the Drucker–Prager cap P ≥ −Y0; von Mises scales tension by the
+    /// fracture damage, P < 0 → (1 − D)P (physics.md §6; unchanged at D = 0).
     pub fn limit_tension(&self, pressure_pa: f64, damage: f64) -> f64 {
         match self {
-            StrengthModel::VonMises(_) => pressure_pa,
+            StrengthModel::VonMises(_) => {
+                crate::sph::fracture::grady_kipp::damaged_pressure_pa(pressure_pa, damage)
+            }
             StrengthModel::Collins(m) => m.release_tension(pressure_pa, damage),
             StrengthModel::DruckerPrager(m) => m.limit_pressure(pressure_pa),
         }
@@ -248,6 +250,17 @@ mod tests {
         // Y = 0 removes the whole deviator (a fluid).
         let r = radial_return(&s, 0.0, YieldConvention::SqrtJ2, g, rho);
         assert_eq!(r.stress, tensor::ZERO);
+    }
+
+    #[test]
+    fn von_mises_tension_is_reduced_by_damage() {
+        let vm = StrengthModel::VonMises(VonMises {
+            yield_strength_pa: 1e8,
+        });
+        assert_eq!(vm.limit_tension(-1e6, 0.0), -1e6);
+        assert_eq!(vm.limit_tension(-1e6, 0.25), -0.75e6);
+        assert_eq!(vm.limit_tension(-1e6, 1.0), 0.0);
+        assert_eq!(vm.limit_tension(1e6, 1.0), 1e6);
     }
 
     #[test]

@@ -1,0 +1,211 @@
+//! Late-stage fast integration (Raducan & Jutzi 2022; Jutzi et al. 2022; physics.md §8).
+//!
+//! After the shock has decayed, the crater flow is slow (≲ 1 m/s) but the Courant step is still
+//! set by the kilometre-per-second sound speed. At the switch time t_s every material with a
+//! solid EOS gets a soft linear law instead:
+//! 1. the deviatoric stress is scaled by G_new/G_old (keeps the elastic strain);
+//! 2. the EOS becomes P = K_new(ρ_s/ρ0 − 1) with no tension (ρ_limit = 1), i.e. a Murnaghan law
+//!    with n = 1 and K_new = ρ0 c_new²; with P-α it acts on the matrix density αρ, giving the
+//!    published porous form (K_new/α)(αρ/ρ0 − 1); u is still integrated but no longer enters P;
+//! 3. the sound speed is √(K_new/ρ0) for solid and porous particles alike;
+//! 4. G_new = 3K_new(1 − 2ν)/(2(1 + ν)) with the material's Poisson ratio ν (from K_old, G_old);
+//! 5. strength parameters, gravity and viscosity stay as they are;
+//! 6. compaction is frozen explicitly (a choice of physics.md §8): α keeps its value.
+//!
+//! The switch is a change of the run's model tables plus the one-off stress scaling; on a
+//! resume after t_s only the tables are switched again ([`LateStage::apply_tables`]).
+
+use super::eos::{Eos, Murnaghan};
+use super::integrator::{Simulation, SolverError};
+
+/// `[late_stage]` of a scenario.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LateStage {
+    /// Switch time t_s after the start of the run (s).
+    pub switch_time_s: f64,
+    /// Reduced sound speed c_new (m/s); K_new = ρ0 c_new² per material.
+    pub sound_speed_ms: f64,
+}
+
+/// Invalid late-stage settings.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LateStageError {
+    /// A setting is out of range.
+    #[error("late_stage.{key} = {value} is invalid: {requirement}")]
+    Invalid {
+        /// Key under `[late_stage]`.
+        key: &'static str,
+        /// Offending value.
+        value: f64,
+        /// What it must satisfy.
+        requirement: &'static str,
+    },
+}
+
+impl LateStage {
+    /// Checks t_s ≥ 0 and c_new > 0 (finite).
+    pub fn validate(&self) -> Result<(), LateStageError> {
+        if !(self.switch_time_s.is_finite() && self.switch_time_s >= 0.0) {
+            return Err(LateStageError::Invalid {
+                key: "switch_time_s",
+                value: self.switch_time_s,
+                requirement: "must be finite and >= 0",
+            });
+        }
+        if !(self.sound_speed_ms.is_finite() && self.sound_speed_ms > 0.0) {
+            return Err(LateStageError::Invalid {
+                key: "sound_speed_ms",
+                value: self.sound_speed_ms,
+                requirement: "must be finite and > 0",
+            });
+        }
+        Ok(())
+    }
+
+    /// Reference density and bulk modulus of a solid EOS (`None` for a gas).
+    fn solid_eos(eos: &Eos) -> Option<(f64, f64)> {
+        match eos {
+            Eos::Tillotson(t) => Some((t.rho0_kgm3, t.a_pa)),
+            Eos::Murnaghan(m) => Some((m.rho0_kgm3, m.k0_pa)),
+            Eos::IdealGas(_) => None,
+        }
+    }
+
+    /// Switches the model tables of `sim` to the late-stage forms and returns, per material,
+    /// the factor G_new/G_old (1 for materials left unchanged). Idempotent in effect only if
+    /// called once per run start: call it on the original tables.
+    pub fn apply_tables(&self, sim: &mut Simulation) -> Vec<f64> {
+        let c2 = self.sound_speed_ms * self.sound_speed_ms;
+        let mut factors = vec![1.0; sim.materials.len()];
+        for (m, mat) in sim.materials.iter_mut().enumerate() {
+            let Some((rho0, k_old)) = Self::solid_eos(&mat.eos) else {
+                continue;
+            };
+            let k_new = rho0 * c2;
+            mat.eos = Eos::Murnaghan(Murnaghan {
+                rho0_kgm3: rho0,
+                k0_pa: k_new,
+                n: 1.0,
+                rho_limit: 1.0,
+            });
+            if let Some(Some(solid)) = sim.solids.get_mut(m)
+                && solid.shear_modulus_pa > 0.0
+            {
+                let g_old = solid.shear_modulus_pa;
+                let nu = (3.0 * k_old - 2.0 * g_old) / (2.0 * (3.0 * k_old + g_old));
+                let g_new = 3.0 * k_new * (1.0 - 2.0 * nu) / (2.0 * (1.0 + nu));
+                solid.shear_modulus_pa = g_new;
+                factors[m] = g_new / g_old;
+            }
+            if let Some(Some(pa)) = sim.porosity.get_mut(m) {
+                // α_crush = α0 for every finite P: α = min(α_old, α0) = α_old (frozen); the
+                // interpolated porous speed then returns the matrix value √(K_new/ρ0).
+                pa.elastic_limit_pa = f64::INFINITY;
+                pa.full_compaction_pa = f64::INFINITY;
+                pa.porous_sound_speed_ms = self.sound_speed_ms;
+            }
+        }
+        factors
+    }
+
+    /// The switch itself at the current state of `sim`: tables, the stress scaling, and the
+    /// derivatives re-evaluated with the new models.
+    pub fn switch(&self, sim: &mut Simulation) -> Result<(), SolverError> {
+        let factors = self.apply_tables(sim);
+        if sim.has_strength() {
+            let mut s = sim.particles.deviatoric_stress();
+            for (si, &m) in s.iter_mut().zip(&sim.particles.material) {
+                let f = factors[m as usize];
+                for row in si.iter_mut() {
+                    for v in row.iter_mut() {
+                        *v *= f;
+                    }
+                }
+            }
+            sim.particles.set_deviatoric_stress(&s);
+        }
+        sim.update_eos();
+        sim.refresh()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sph::derivatives::{DensityMode, RhsConfig};
+    use crate::sph::eos::{EquationOfState, Tillotson};
+    use crate::sph::integrator::{SolverConfig, TimeStepConfig};
+    use crate::sph::kernel::{Kernel, KernelKind};
+    use crate::sph::material_table::SphMaterial;
+    use crate::sph::particles::Particles;
+
+    #[test]
+    fn validation_names_the_key() {
+        let bad = LateStage {
+            switch_time_s: -1.0,
+            sound_speed_ms: 10.0,
+        };
+        assert!(
+            bad.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("switch_time_s")
+        );
+        let bad = LateStage {
+            switch_time_s: 1.0,
+            sound_speed_ms: 0.0,
+        };
+        assert!(
+            bad.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("sound_speed_ms")
+        );
+    }
+
+    #[test]
+    fn switch_gives_the_linear_law_without_tension() {
+        let mut p = Particles::default();
+        for i in 0..8 {
+            let x = [(i % 2) as f64, ((i / 2) % 2) as f64, (i / 4) as f64];
+            p.push(x, [0.0; 3], 2700.0, 2700.0 * 1.001, 0.0, 1.3, 0);
+        }
+        let mat = SphMaterial {
+            name: "rock".into(),
+            eos: Eos::Tillotson(Tillotson::basalt()),
+            viscosity: Default::default(),
+        };
+        let config = SolverConfig {
+            rhs: RhsConfig {
+                kernel: Kernel::new(KernelKind::CubicSpline, 3),
+                density_mode: DensityMode::Continuity,
+                max_neighbours: 64,
+            },
+            time_step: TimeStepConfig::default(),
+            h_factor: 1.3,
+            h_min_m: 0.1,
+            h_max_m: 10.0,
+        };
+        let mut sim = Simulation::new(p, vec![mat], config).unwrap();
+        let ls = LateStage {
+            switch_time_s: 0.0,
+            sound_speed_ms: 17.0,
+        };
+        ls.switch(&mut sim).unwrap();
+        let rho0 = Tillotson::basalt().rho0_kgm3;
+        let eos = &sim.materials[0].eos;
+        let k = rho0 * 17.0 * 17.0;
+        let (pr, c) = eos.pressure_sound_speed(1.01 * rho0, 1e6);
+        assert!((pr - k * 0.01).abs() < 1e-9 * k, "{pr}");
+        assert!((c - 17.0).abs() < 1e-12);
+        // No tension after the switch.
+        assert_eq!(eos.pressure_sound_speed(0.99 * rho0, 0.0).0, 0.0);
+        assert!(
+            sim.particles
+                .sound_speed_ms
+                .iter()
+                .all(|&c| (c - 17.0).abs() < 1e-12)
+        );
+    }
+}

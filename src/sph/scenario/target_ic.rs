@@ -1,0 +1,108 @@
+//! `[[initial]] type = "target"`: particles of a rubble-pile target from the target builder,
+//! with the matrix and boulder materials made consistent with the builder's densities.
+
+use super::TargetInitial;
+use super::generators::GenError;
+use crate::sph::eos::Eos;
+use crate::sph::material_table::SphMaterial;
+use crate::sph::particles::Particles;
+use crate::sph::porosity::PAlpha;
+use crate::target::{BOULDER, build};
+
+/// What the built target is, for the run summary (the bulk density and mass enter the
+/// likelihood of the inversion exactly as built).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct TargetSummary {
+    /// Particles in the target.
+    pub particle_count: usize,
+    /// Lattice spacing (m).
+    pub spacing_m: f64,
+    /// Exact mass, Σ m (kg).
+    pub mass_kg: f64,
+    /// Exact bulk density, mass / discrete volume (kg/m³).
+    pub bulk_density_kgm3: f64,
+    /// Discrete volume N s³ (m³).
+    pub volume_m3: f64,
+    /// Achieved boulder volume fraction.
+    pub boulder_volume_fraction: f64,
+    /// Boulders placed.
+    pub boulders: usize,
+    /// Boulders drawn but dropped for lack of room.
+    pub dropped_boulders: usize,
+    /// Largest semi-axis of the ellipsoid (m).
+    pub largest_semi_axis_m: f64,
+}
+
+/// Sets the EOS reference density of `mat` to the grain density and returns the factor by
+/// which it changed (1 for a gas).
+fn set_grain_density(mat: &mut SphMaterial, grain_density_kgm3: f64) -> f64 {
+    let rho0 = match &mut mat.eos {
+        Eos::Tillotson(t) => &mut t.rho0_kgm3,
+        Eos::Murnaghan(m) => &mut m.rho0_kgm3,
+        Eos::IdealGas(_) => return 1.0,
+    };
+    let ratio = grain_density_kgm3 / *rho0;
+    *rho0 = grain_density_kgm3;
+    ratio
+}
+
+/// Builds the target's particles (at rest, u = 0) and adjusts the two materials: EOS ρ0 =
+/// grain density; P-α α0 = 1/(1 − φ) (and c_e rescaled as √(A/ρ0)), so that the particle
+/// densities ρ_g(1 − φ) are the materials' zero-pressure states.
+pub(crate) fn generate(
+    ic: &TargetInitial,
+    h_factor: f64,
+    matrix: u16,
+    boulder: u16,
+    materials: &mut [SphMaterial],
+    porosity: &mut [Option<PAlpha>],
+) -> Result<(Particles, TargetSummary), GenError> {
+    let t = build(&ic.target).map_err(|e| GenError::Invalid("target".into(), e.to_string()))?;
+    let spec = &ic.target;
+    for (index, phi) in [
+        (matrix, spec.matrix_porosity),
+        (boulder, spec.boulder_porosity),
+    ] {
+        let ratio = set_grain_density(&mut materials[index as usize], spec.grain_density_kgm3);
+        match porosity[index as usize].as_mut() {
+            Some(pa) => {
+                pa.alpha0 = 1.0 / (1.0 - phi);
+                pa.porous_sound_speed_ms /= ratio.sqrt();
+            }
+            None if phi > 0.0 => {
+                return Err(GenError::Invalid(
+                    "target".into(),
+                    format!(
+                        "porosity {phi} needs a material with P-α porosity (material `{}` has none)",
+                        materials[index as usize].name
+                    ),
+                ));
+            }
+            None => {}
+        }
+    }
+    let mut p = Particles::default();
+    for i in 0..t.positions_m.len() {
+        let m = t.masses_kg[i];
+        let rho = t.material_density_kgm3[t.material[i] as usize];
+        let mat = if t.material[i] == BOULDER {
+            boulder
+        } else {
+            matrix
+        };
+        let h = h_factor * (m / rho).cbrt();
+        p.push(t.positions_m[i], [0.0; 3], m, rho, 0.0, h, mat);
+    }
+    let summary = TargetSummary {
+        particle_count: p.len(),
+        spacing_m: t.spacing_m,
+        mass_kg: t.mass_kg,
+        bulk_density_kgm3: t.bulk_density_kgm3,
+        volume_m3: t.volume_m3,
+        boulder_volume_fraction: t.boulder_volume_fraction,
+        boulders: t.boulders.len(),
+        dropped_boulders: t.dropped_boulders,
+        largest_semi_axis_m: spec.semi_axes_m.iter().copied().fold(0.0, f64::max),
+    };
+    Ok((p, summary))
+}

@@ -1,0 +1,89 @@
+//! Self-gravity coupled into the solver (validation.md §10): a homogeneous fluid sphere relaxed
+//! with damping under its own gravity reaches rest, and its pressure follows the lithostatic
+//! profile P(r) = (2π/3)Gρ²(R² − r²) within 10 % for r < 0.8R. Dimensionless units (G = 1,
+//! ρ = 1, R = 1) with a stiff linear EOS (K = 200, so the compression is ~1 %).
+
+use ejecta::sph::integrator::Simulation;
+use ejecta::sph::relaxation::{Relaxation, relax};
+use ejecta::sph::scenario::Scenario;
+use std::path::Path;
+
+const SPHERE: &str = r#"
+[run]
+dimension = 3
+end_time_s = 1.0
+
+[sph]
+target_neighbours = 60
+
+[gravity]
+type = "self"
+opening_angle = 0.3
+softening_m = 0.1
+g = 1.0
+
+[materials.fluid]
+eos = { type = "murnaghan", rho0_kgm3 = 1.0, k0_pa = 200.0, n = 1.0 }
+viscosity = { alpha = 1.0, beta = 2.0 }
+
+[[initial]]
+type = "lattice"
+material = "fluid"
+region = { shape = "sphere", center_m = [0.0, 0.0, 0.0], radius_m = 1.0 }
+spacing_m = 0.125
+density_kgm3 = 1.0
+internal_energy_jkg = 0.0
+"#;
+
+#[test]
+fn relaxed_sphere_is_lithostatic_and_at_rest() {
+    let scenario = Scenario::from_toml(SPHERE, Path::new("sphere.toml")).unwrap();
+    let setup = scenario
+        .build(Path::new("sphere.toml"), Path::new("."))
+        .unwrap();
+    let mut sim = Simulation::with_models(
+        setup.particles,
+        setup.materials,
+        setup.solids,
+        setup.porosity,
+        setup.artificial_stress,
+        setup.solver,
+    )
+    .unwrap();
+    sim.gravity = scenario.gravity;
+    // Sound crossing R/c = 1/√200 ≈ 0.07; τ = 0.4 damps the slow gravity modes (ω ~ 2.5)
+    // near critically, 3 time units = 40 crossings.
+    let r = Relaxation {
+        duration_s: 3.0,
+        damping_time_s: 0.4,
+    };
+    let report = relax(&mut sim, &r, |_| {}).unwrap();
+    let p = &sim.particles;
+    let n = p.len();
+    let rho: f64 = p.mass_kg.iter().sum::<f64>() / (4.0 / 3.0 * std::f64::consts::PI);
+    let mut bins = [(0.0f64, 0usize); 4];
+    for i in 0..n {
+        let x = p.position_m[i];
+        let rr = (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt();
+        if rr < 0.8 {
+            let b = ((rr / 0.2) as usize).min(3);
+            let exact = 2.0 * std::f64::consts::PI / 3.0 * rho * rho * (1.0 - rr * rr);
+            bins[b].0 += p.pressure_pa[i] / exact;
+            bins[b].1 += 1;
+        }
+    }
+    for (k, (sum, count)) in bins.iter().enumerate() {
+        let ratio = sum / *count as f64;
+        assert!(
+            (ratio - 1.0).abs() < 0.10,
+            "bin {k}: P/P_exact = {ratio:.3} over {count}"
+        );
+    }
+    // The gravitational energy is that of a homogeneous sphere, −(3/5)GM²/R, within 5 %.
+    let m: f64 = p.mass_kg.iter().sum();
+    let e = sim.gravitational_energy_j();
+    assert!(
+        (e / (-0.6 * m * m) - 1.0).abs() < 0.05,
+        "E_grav = {e}, M = {m}"
+    );
+}
