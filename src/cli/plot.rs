@@ -6,6 +6,12 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
 use inference::plot::corner::{CornerOptions, Series, corner_plot};
 
+use crate::invert::obsfile::ObsFile;
+use crate::plot::cone::{ConeSeries, NAMED_QUANTITIES, cone_figure, observed_cones};
+use crate::plot::slice::{
+    ImpactMarker, SliceInput, SnapshotChoice, choose_snapshot, read_particles, slice_figure,
+};
+
 /// Arguments of `ejecta plot`.
 #[derive(Debug, Args)]
 pub struct PlotArgs {
@@ -19,6 +25,43 @@ pub struct PlotArgs {
 pub enum Figure {
     /// Corner plot of posterior samples (68 % and 95 % HPD contours, median and 16/84 % lines).
     Corner(CornerArgs),
+    /// Cross-sections of an impact run: the x = 0 and z = 0 planes coloured by material, the
+    /// pre-impact outline in red and the impact direction (cf. Raducan et al. 2024, Fig. 4b).
+    Slice(SliceArgs),
+    /// Ejecta-cone opening angle per speed band at the last output, with the observed ranges, and
+    /// the named bands against time (cf. Raducan et al. 2024, Fig. 3).
+    Cone(ConeArgs),
+}
+
+/// Arguments of `ejecta plot slice`.
+#[derive(Debug, Args)]
+pub struct SliceArgs {
+    /// Output folder of `ejecta simulate` (with `snapshots/NNNNN.csv`).
+    pub run_dir: PathBuf,
+    /// Snapshot index, or `last`.
+    #[arg(long, default_value = "last", value_name = "N|last")]
+    pub snapshot: SnapshotChoice,
+    /// Output PNG [default: RUN_DIR/slice.png].
+    #[arg(long, value_name = "F.png")]
+    pub out: Option<PathBuf>,
+    /// Half-width of the slab about each plane (m) [default: one mean particle spacing, from
+    /// summary.toml or the snapshot].
+    #[arg(long, value_name = "W")]
+    pub half_width_m: Option<f64>,
+}
+
+/// Arguments of `ejecta plot cone`.
+#[derive(Debug, Args)]
+pub struct ConeArgs {
+    /// Output folder of `ejecta simulate` (with `diagnostics.csv`).
+    pub run_dir: PathBuf,
+    /// Output PNG [default: RUN_DIR/cone.png].
+    #[arg(long, value_name = "F.png")]
+    pub out: Option<PathBuf>,
+    /// Observation file whose cone-angle entries (`cone_angle_deg`, `cone_angle_1_10mps_deg`) are
+    /// drawn as shaded boxes; skipped with a note when absent.
+    #[arg(long, value_name = "OBS.toml", default_value = "data/dart.toml")]
+    pub obs: PathBuf,
 }
 
 /// Arguments of `ejecta plot corner`.
@@ -58,7 +101,227 @@ pub struct CornerArgs {
 pub fn run(args: &PlotArgs) -> Result<()> {
     match &args.figure {
         Figure::Corner(c) => corner(c),
+        Figure::Slice(a) => slice(a),
+        Figure::Cone(a) => cone(a),
     }
+}
+
+/// Newtonian constant of gravitation (CODATA 2018), when the run's summary does not record one.
+const G_SI: f64 = 6.674_30e-11;
+
+fn check_run_dir(dir: &Path) -> Result<()> {
+    if !dir.is_dir() {
+        bail!("run directory {} does not exist", dir.display());
+    }
+    Ok(())
+}
+
+/// The run's summary.toml, or `None` (with a note) when it is absent.
+fn read_summary(dir: &Path) -> Result<Option<toml::Table>> {
+    let path = dir.join("summary.toml");
+    if !path.is_file() {
+        eprintln!("note: {} not found", path.display());
+        return Ok(None);
+    }
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    let table: toml::Table =
+        toml::from_str(&text).with_context(|| format!("{}: not valid TOML", path.display()))?;
+    Ok(Some(table))
+}
+
+/// The value at a dotted `key` of a TOML table.
+fn lookup<'a>(table: &'a toml::Table, key: &str) -> Option<&'a toml::Value> {
+    let mut parts = key.split('.');
+    let mut v = table.get(parts.next()?)?;
+    for p in parts {
+        v = v.as_table()?.get(p)?;
+    }
+    Some(v)
+}
+
+fn lookup_f64(table: &toml::Table, key: &str) -> Option<f64> {
+    let v = lookup(table, key)?;
+    v.as_float()
+        .or_else(|| v.as_integer().map(|i| i as f64))
+        .filter(|x| x.is_finite())
+}
+
+fn lookup_vec3(table: &toml::Table, key: &str) -> Option<[f64; 3]> {
+    let a = lookup(table, key)?.as_array()?;
+    let x: Vec<f64> = a
+        .iter()
+        .filter_map(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
+        .filter(|x| x.is_finite())
+        .collect();
+    <[f64; 3]>::try_from(x).ok()
+}
+
+/// `time_s` of data row `index` of the run's diagnostics.csv (one row per output, the same
+/// cadence as the snapshots), if it has one.
+fn output_time(dir: &Path, index: u64) -> Option<f64> {
+    let mut rdr = csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .trim(csv::Trim::All)
+        .from_path(dir.join("diagnostics.csv"))
+        .ok()?;
+    let col = rdr.headers().ok()?.iter().position(|h| h == "time_s")?;
+    let rec = rdr.records().nth(usize::try_from(index).ok()?)?.ok()?;
+    rec.get(col)?.parse().ok()
+}
+
+fn slice(args: &SliceArgs) -> Result<()> {
+    check_run_dir(&args.run_dir)?;
+    let (index, snap_path) = choose_snapshot(&args.run_dir, args.snapshot)?;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| args.run_dir.join("slice.png"));
+    let first = args.run_dir.join("snapshots").join("00000.csv");
+    let summary_path = args.run_dir.join("summary.toml");
+    crate::provenance::ensure_distinct(&out, &[&snap_path, &first, &summary_path])?;
+    let particles = read_particles(&snap_path)?;
+    let first_snapshot;
+    let outline_from_m = match &particles.initial_m {
+        Some(v) => Some(v.as_slice()),
+        None if first.is_file() => {
+            eprintln!(
+                "note: {} has no initial_x/y/z; the outline is traced from {}",
+                snap_path.display(),
+                first.display()
+            );
+            first_snapshot = read_particles(&first)?;
+            Some(first_snapshot.position_m.as_slice())
+        }
+        None => {
+            eprintln!(
+                "note: no initial_x/y/z and no {}: drawing without the initial outline",
+                first.display()
+            );
+            None
+        }
+    };
+    let summary = read_summary(&args.run_dir)?;
+    let impact = summary.as_ref().and_then(|s| {
+        let point_m = lookup_vec3(s, "impact.setup.deposition.impact_point_m")?;
+        let d = lookup_vec3(s, "impact.setup.deposition.direction")?;
+        let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        (n > 0.0).then(|| ImpactMarker {
+            point_m,
+            direction: d.map(|c| c / n),
+        })
+    });
+    if impact.is_none() {
+        eprintln!(
+            "note: {} has no impact.setup.deposition.impact_point_m/direction: no impact arrow",
+            summary_path.display()
+        );
+    }
+    let half_width_m = match args.half_width_m {
+        Some(w) if w.is_finite() && w > 0.0 => w,
+        Some(w) => bail!("--half-width-m {w}: must be a positive number of metres"),
+        None => summary
+            .as_ref()
+            .and_then(|s| {
+                lookup_f64(s, "impact.setup.spacing_m")
+                    .or_else(|| lookup_f64(s, "target.spacing_m"))
+            })
+            .filter(|w| *w > 0.0)
+            .or(particles.mean_spacing_m)
+            .with_context(|| {
+                format!(
+                    "no particle spacing in {} nor mass/density in {}: give --half-width-m",
+                    summary_path.display(),
+                    snap_path.display()
+                )
+            })?,
+    };
+    let time = output_time(&args.run_dir, index)
+        .map_or_else(|| "time unknown".to_string(), |t| format!("t = {t} s"));
+    let title = format!("{}: snapshot {index:05}, {time}", args.run_dir.display());
+    let stats = slice_figure(
+        &out,
+        &SliceInput {
+            title: &title,
+            particles: &particles,
+            outline_from_m,
+            impact,
+            half_width_m,
+        },
+    )?;
+    for (k, name) in ["x = 0", "z = 0"].iter().enumerate() {
+        if stats.outside_view[k] > 0 {
+            eprintln!(
+                "note: {name} plane: {} particles of the slab lie outside the window (far ejecta)",
+                stats.outside_view[k]
+            );
+        }
+    }
+    if stats.removed > 0 {
+        eprintln!(
+            "note: {} removed (escaped) particles not drawn",
+            stats.removed
+        );
+    }
+    eprintln!(
+        "wrote {} (x = 0: {} particles, z = 0: {} particles, slab ±{half_width_m} m)",
+        out.display(),
+        stats.drawn[0],
+        stats.drawn[1]
+    );
+    Ok(())
+}
+
+fn cone(args: &ConeArgs) -> Result<()> {
+    check_run_dir(&args.run_dir)?;
+    let diag = args.run_dir.join("diagnostics.csv");
+    if !diag.is_file() {
+        bail!("{} not found (written by impact runs)", diag.display());
+    }
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| args.run_dir.join("cone.png"));
+    crate::provenance::ensure_distinct(&out, &[&diag, &args.obs])?;
+    let series = ConeSeries::read(&diag)?;
+    let observed = if args.obs.is_file() {
+        let obs = ObsFile::load(&args.obs)?;
+        let o = observed_cones(&obs, &series);
+        if o.is_empty() {
+            eprintln!(
+                "note: {} has no cone-angle observations ({}): plotting without observed ranges",
+                args.obs.display(),
+                NAMED_QUANTITIES.join(", ")
+            );
+        }
+        o
+    } else {
+        eprintln!(
+            "note: observation file {} not found: plotting without observed ranges",
+            args.obs.display()
+        );
+        Vec::new()
+    };
+    // Lower end of the `esc` bands: the escape speed from the surface of the volume-equivalent
+    // sphere, √(2GM/R); the diagnostics use the local escape speed, so this only places the bar.
+    let escape_speed_ms = read_summary(&args.run_dir)?.and_then(|s| {
+        let m = lookup_f64(&s, "target.mass_kg")?;
+        let v = lookup_f64(&s, "target.volume_m3")?;
+        let g = lookup_f64(&s, "settings.gravity.g").unwrap_or(G_SI);
+        let r = (3.0 * v / (4.0 * std::f64::consts::PI)).cbrt();
+        let v_esc = (2.0 * g * m / r).sqrt();
+        (v_esc.is_finite() && v_esc > 0.0).then_some(v_esc)
+    });
+    if escape_speed_ms.is_none() {
+        eprintln!(
+            "note: no target.mass_kg/volume_m3 in {}: `esc` bands drawn open to the left",
+            args.run_dir.join("summary.toml").display()
+        );
+    }
+    let title = format!("{}: ejecta cone", args.run_dir.display());
+    cone_figure(&out, &title, &series, &observed, escape_speed_ms)?;
+    eprintln!("wrote {}", out.display());
+    Ok(())
 }
 
 const BOOKKEEPING: [&str; 4] = ["step", "walker", "log_likelihood", "log_posterior"];

@@ -69,8 +69,9 @@ pub struct ImpactReport {
 /// Phase state of one run.
 #[derive(Debug)]
 pub struct RunPhases {
-    late_stage: Option<LateStage>,
-    switched: bool,
+    late_stage: Vec<LateStage>,
+    /// Number of late-stage switches done.
+    switched: usize,
     impact: Option<ImpactPhase>,
     relaxation: Option<RelaxationReport>,
 }
@@ -122,8 +123,9 @@ fn mean_spacing_m(sim: &Simulation) -> f64 {
 }
 
 impl RunPhases {
-    /// Fresh start at the initial state of `sim` (time 0): gravity, relaxation, the projectile,
-    /// and a late-stage switch at t_s = 0. `progress` is told the relaxation time.
+    /// Fresh start at the initial state of `sim` (time 0): gravity, late-stage switches at
+    /// t_s = 0 (before the relaxation, so the target relaxes in the law it will run with), the
+    /// relaxation, and the projectile. `progress` is told the relaxation time.
     pub fn start(
         sim: &mut Simulation,
         scenario: &Scenario,
@@ -134,6 +136,13 @@ impl RunPhases {
         let solver = |phase| move |source| PhaseError::Solver { phase, source };
         sim.gravity = scenario.gravity;
         sim.refresh().map_err(solver("gravity"))?;
+        let mut phases = RunPhases {
+            late_stage: scenario.late_stage.clone(),
+            switched: 0,
+            impact: None,
+            relaxation: None,
+        };
+        phases.switch_due(sim)?;
         let relaxation = match &scenario.relaxation {
             Some(r) => Some(relax(sim, r, progress).map_err(solver("relaxation"))?),
             None => None,
@@ -168,13 +177,8 @@ impl RunPhases {
             }
             None => None,
         };
-        let mut phases = RunPhases {
-            late_stage: scenario.late_stage,
-            switched: false,
-            impact,
-            relaxation,
-        };
-        phases.after_step(sim)?;
+        phases.impact = impact;
+        phases.relaxation = relaxation;
         Ok(phases)
     }
 
@@ -187,12 +191,15 @@ impl RunPhases {
         dir: &Path,
     ) -> Result<RunPhases, PhaseError> {
         sim.gravity = scenario.gravity;
-        let mut switched = false;
-        if let Some(l) = &scenario.late_stage
-            && sim.time_s >= l.switch_time_s
+        let mut switched = 0;
+        let t = sim.time_s;
+        for l in scenario
+            .late_stage
+            .iter()
+            .take_while(|l| t >= l.switch_time_s)
         {
             l.apply_tables(sim);
-            switched = true;
+            switched += 1;
         }
         let impact = match &scenario.impact {
             Some(spec) => {
@@ -212,7 +219,7 @@ impl RunPhases {
         };
         let relaxation = impact.as_ref().and_then(|i| i.setup.relaxation);
         Ok(RunPhases {
-            late_stage: scenario.late_stage,
+            late_stage: scenario.late_stage.clone(),
             switched,
             impact,
             relaxation,
@@ -221,24 +228,15 @@ impl RunPhases {
 
     /// Largest step allowed from time `t_s` so the run lands on the late-stage switch.
     pub fn ceiling_s(&self, t_s: f64) -> f64 {
-        match &self.late_stage {
-            Some(l) if !self.switched && l.switch_time_s > t_s => l.switch_time_s - t_s,
+        match self.late_stage.get(self.switched) {
+            Some(l) if l.switch_time_s > t_s => l.switch_time_s - t_s,
             _ => f64::INFINITY,
         }
     }
 
-    /// After every step: the late-stage switch once t ≥ t_s, and removal of escaping ejecta.
+    /// After every step: the late-stage switches once t ≥ t_s, and removal of escaping ejecta.
     pub fn after_step(&mut self, sim: &mut Simulation) -> Result<(), PhaseError> {
-        if let Some(l) = &self.late_stage
-            && !self.switched
-            && sim.time_s >= l.switch_time_s
-        {
-            l.switch(sim).map_err(|source| PhaseError::Solver {
-                phase: "late-stage switch",
-                source,
-            })?;
-            self.switched = true;
-        }
+        self.switch_due(sim)?;
         if let Some(i) = &self.impact {
             let n = super::remove_escaping(&mut sim.particles, i.setup.removal_radius_m, i.g);
             if n > 0 {
@@ -247,6 +245,20 @@ impl RunPhases {
                     source,
                 })?;
             }
+        }
+        Ok(())
+    }
+
+    /// The late-stage switches whose time has come, in order.
+    fn switch_due(&mut self, sim: &mut Simulation) -> Result<(), PhaseError> {
+        while let Some(l) = self.late_stage.get(self.switched)
+            && sim.time_s >= l.switch_time_s
+        {
+            l.switch(sim).map_err(|source| PhaseError::Solver {
+                phase: "late-stage switch",
+                source,
+            })?;
+            self.switched += 1;
         }
         Ok(())
     }

@@ -1,4 +1,31 @@
 //! Figures drawn by the command line (PNG via plotters; fonts are embedded, so no system fonts are
 //! needed — see `inference::plot::ensure_fonts`).
 
+pub mod cone;
 pub mod loo;
+pub mod slice;
+
+use std::path::{Path, PathBuf};
+
+/// The temporary file a figure is drawn to before the rename onto `path`; it keeps the `.png`
+/// extension, from which plotters picks the encoder.
+pub(crate) fn temp_png(path: &Path) -> PathBuf {
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    path.with_file_name(format!("{stem}.tmp.png"))
+}
+
+/// Finishes an atomic figure write: on success renames `tmp` onto `path`; on failure (of the
+/// drawing, `drawn`, or of the rename) removes `tmp`, so no half-written figure is left behind.
+pub(crate) fn commit_png(tmp: &Path, path: &Path, drawn: anyhow::Result<()>) -> anyhow::Result<()> {
+    let result = drawn.and_then(|()| {
+        std::fs::rename(tmp, path)
+            .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))
+    });
+    if result.is_err() {
+        let _ = std::fs::remove_file(tmp);
+    }
+    result
+}

@@ -73,8 +73,9 @@ impl LateStage {
     }
 
     /// Switches the model tables of `sim` to the late-stage forms and returns, per material,
-    /// the factor G_new/G_old (1 for materials left unchanged). Idempotent in effect only if
-    /// called once per run start: call it on the original tables.
+    /// the factor G_new/G_old (1 for materials left unchanged). A later switch acts on the
+    /// tables of the earlier one (K_old is then the earlier K_new), so the stages of a run are
+    /// applied in order, each once.
     pub fn apply_tables(&self, sim: &mut Simulation) -> Vec<f64> {
         let c2 = self.sound_speed_ms * self.sound_speed_ms;
         let mut factors = vec![1.0; sim.materials.len()];

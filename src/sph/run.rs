@@ -308,6 +308,7 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
                 source,
                 snapshot: out.checkpoints.clone(),
             })?;
+            sim.fixed_velocity = setup.fixed_velocity.clone();
             let phases = RunPhases::resume(&mut sim, &scenario, &opts.out_dir)?;
             (sim, ck.next_output, phases)
         }
@@ -328,6 +329,7 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
                     return Err(RunError::Solver { source, snapshot });
                 }
             };
+            sim.fixed_velocity = setup.fixed_velocity.clone();
             let relax_bar = progress_bar(opts.progress);
             let phases = RunPhases::start(
                 &mut sim,

@@ -236,6 +236,10 @@ pub struct LatticeSpec {
     /// Bulk velocity, m/s.
     #[serde(default)]
     pub velocity_ms: [f64; 3],
+    /// Prescribed-velocity particles (`fixed = true`): they keep `velocity_ms` and take part
+    /// in the SPH sums, so a block at rest is a wall or floor ([`super::Setup::fixed_velocity`]).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub fixed: bool,
 }
 
 impl LatticeSpec {
@@ -417,6 +421,7 @@ impl BlastSpec {
             density_kgm3: self.density_kgm3,
             internal_energy_jkg: self.background_energy_jkg,
             velocity_ms: [0.0; 3],
+            fixed: false,
         };
         let mut p = lattice.generate(dim, h_factor, material)?;
         let k = Kernel::new(KernelKind::CubicSpline, dim);

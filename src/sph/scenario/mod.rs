@@ -117,9 +117,10 @@ pub struct Scenario {
     /// Damped relaxation before t = 0 (`[relaxation]`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub relaxation: Option<Relaxation>,
-    /// Late-stage fast integration (`[late_stage]`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub late_stage: Option<LateStage>,
+    /// Late-stage fast integration (`[[late_stage]]`, one block per switch, in increasing
+    /// `switch_time_s`: each lowers the sound speed further).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub late_stage: Vec<LateStage>,
     /// An impact: projectile, ejecta removal, impact diagnostics (`[impact]`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub impact: Option<crate::impact::ImpactSpec>,
@@ -314,6 +315,9 @@ pub struct Setup {
     pub artificial_stress: ArtificialStress,
     /// The built target, when an `[[initial]]` block is a `target`.
     pub target: Option<TargetSummary>,
+    /// Prescribed-velocity mask for `Simulation::fixed_velocity`, one entry per particle
+    /// (`fixed = true` lattice blocks); empty when no block is fixed.
+    pub fixed_velocity: Vec<bool>,
 }
 
 impl Scenario {
@@ -542,8 +546,19 @@ impl Scenario {
         if let Some(r) = &self.relaxation {
             r.validate().map_err(|e| bad("relaxation", e.to_string()))?;
         }
-        if let Some(l) = &self.late_stage {
-            l.validate().map_err(|e| bad("late_stage", e.to_string()))?;
+        for (k, l) in self.late_stage.iter().enumerate() {
+            l.validate()
+                .map_err(|e| bad(&format!("late_stage[{k}]"), e.to_string()))?;
+            if k > 0 && l.switch_time_s <= self.late_stage[k - 1].switch_time_s {
+                return Err(bad(
+                    &format!("late_stage[{k}].switch_time_s"),
+                    format!(
+                        "{} must exceed the previous switch time {}",
+                        l.switch_time_s,
+                        self.late_stage[k - 1].switch_time_s
+                    ),
+                ));
+            }
         }
         if let Some(i) = &self.impact {
             i.projectile
@@ -607,6 +622,7 @@ impl Scenario {
         let index_of = |m: &str| names.iter().position(|n| n.as_str() == m).unwrap_or(0) as u16;
         let mut particles = Particles::default();
         let mut target = None;
+        let mut fixed_velocity = Vec::new();
         for (k, ic) in self.initial.iter().enumerate() {
             let block = match ic {
                 InitialCondition::Target(s) => target_ic::generate(
@@ -649,7 +665,12 @@ impl Scenario {
                     message: "generates no particles (region smaller than the spacing?)".into(),
                 });
             }
+            let fixed = matches!(ic, InitialCondition::Lattice(s) if s.fixed);
+            fixed_velocity.resize(particles.len() + block.len(), fixed);
             particles.extend(&block);
+        }
+        if !fixed_velocity.contains(&true) {
+            fixed_velocity.clear();
         }
         let h_lo = particles
             .smoothing_length_m
@@ -678,6 +699,7 @@ impl Scenario {
             porosity,
             artificial_stress: self.sph.artificial_stress,
             target,
+            fixed_velocity,
         })
     }
 }

@@ -1,0 +1,119 @@
+//! A tiny version of the DART run (issue #5 §7), every phase on: self-gravity, relaxation in the
+//! late-stage law, the equivalent projectile, two late-stage switches, ejecta removal, impact
+//! diagnostics. Checks: linear momentum conserved, β ≥ 1, β_A and β_B agree, the diagnostics
+//! time series is complete, and a run resumed on one thread after the last switch repeats the
+//! two-thread run bit for bit (snapshots, diagnostics.csv, summary outputs). The full-size numbers are in
+//! docs/validation.md.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use common::{in_pool, last_snapshot, opts};
+use ejecta::sph::io::checkpoint;
+use ejecta::sph::run::run;
+
+/// examples/dart-coarse.toml at 1 500 particles, 60 s, with the second switch at 20 s.
+fn tiny_scenario(dir: &Path) -> PathBuf {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("examples/dart-coarse.toml")).unwrap();
+    let replace = |text: String, from: &str, to: &str| {
+        assert!(
+            text.contains(from),
+            "examples/dart-coarse.toml lacks `{from}`"
+        );
+        text.replace(from, to)
+    };
+    let mut t = replace(text, "end_time_s = 3600.0", "end_time_s = 60.0");
+    t = replace(t, "interval_s = 20.0", "interval_s = 10.0");
+    t = replace(
+        t,
+        "checkpoint_every_minutes = 1.0",
+        "checkpoint_every_steps = 100",
+    );
+    t = replace(t, "checkpoints_kept = 2", "checkpoints_kept = 100");
+    t = replace(t, "switch_time_s = 30.0", "switch_time_s = 20.0");
+    t = replace(t, "duration_s = 20.0", "duration_s = 10.0");
+    t = replace(t, "particle_count = 8000", "particle_count = 1500");
+    t = replace(t, "softening_m = 6.0", "softening_m = 10.0");
+    t = replace(t, "stop_on_plateau = true", "stop_on_plateau = false");
+    let p = dir.join("dart-tiny.toml");
+    std::fs::write(&p, t).unwrap();
+    p
+}
+
+fn impact_table(out: &Path) -> toml::Table {
+    let s: toml::Table = std::fs::read_to_string(out.join("summary.toml"))
+        .unwrap()
+        .parse()
+        .unwrap();
+    s["impact"].as_table().unwrap().clone()
+}
+
+#[test]
+fn tiny_dart_run_conserves_momentum_and_resumes_bit_for_bit() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scenario = tiny_scenario(tmp.path());
+    let full = tmp.path().join("full");
+    let report = in_pool(2, || run(&scenario, &opts(&full, false))).unwrap();
+    let imp = impact_table(&full);
+    let f = |k: &str| imp[k].as_float().unwrap_or_else(|| panic!("impact.{k}"));
+    let (beta_a, beta_b) = (f("beta_a"), f("beta_b"));
+    eprintln!(
+        "tiny DART: beta_a {beta_a:.3} beta_b {beta_b:.3}, ejecta {:.3e} kg, drift {:.2e}, \
+         energy {:.2e}, {} steps",
+        f("ejecta_mass_kg"),
+        f("momentum_drift_rel"),
+        f("energy_error_rel"),
+        report.steps
+    );
+    // Momentum: SPH pair forces are antisymmetric; the tree and the removal's point-mass pull
+    // are not exactly, so the drift is small but not round-off (validation.md §12: < 1e-3 mU).
+    assert!(f("momentum_drift_rel") < 1e-3);
+    // Total energy (kinetic + internal + gravitational) within 5 % of the impact energy.
+    assert!(f("energy_error_rel").abs() < 0.05);
+    assert!(beta_a >= 1.0 && beta_b >= 1.0, "{beta_a} {beta_b}");
+    assert!(f("ejecta_mass_kg") > 0.0);
+    // On the same snapshot the methods differ by the momentum the escaping material will still
+    // lose climbing out of the potential (A uses v_inf, B the current velocities) plus drift.
+    assert!(
+        (beta_a - beta_b).abs() <= 0.25 * (beta_a.max(beta_b) - 1.0) + 0.05,
+        "{beta_a} vs {beta_b}"
+    );
+    assert_eq!(imp["outputs"].as_integer(), Some(7));
+    // The projectile as built: 4 particles, the equivalent impactor's coupling parameter.
+    let dep = imp["setup"]["deposition"].as_table().unwrap();
+    assert_eq!(dep["particles"].as_array().unwrap().len(), 4);
+    assert_eq!(dep["coupling_ratio"].as_float(), Some(1.0));
+    let diag = std::fs::read_to_string(full.join("diagnostics.csv")).unwrap();
+    assert_eq!(diag.lines().count(), 8, "{diag}");
+
+    // Interrupt at the last checkpoint before the end (past the second switch at 20 s: each
+    // stage's step is ~0.06 s and ~0.4 s), resume on one thread.
+    let step = (report.steps / 100 - 1) * 100;
+    assert!(step >= 400, "{} steps", report.steps);
+    let resumed = tmp.path().join("resumed");
+    std::fs::create_dir_all(resumed.join("checkpoints")).unwrap();
+    std::fs::copy(
+        checkpoint::path_for(&full.join("checkpoints"), step),
+        checkpoint::path_for(&resumed.join("checkpoints"), step),
+    )
+    .unwrap();
+    for f in ["impact_setup.json", "diagnostics.csv"] {
+        std::fs::copy(full.join(f), resumed.join(f)).unwrap();
+    }
+    let r2 = in_pool(1, || run(&scenario, &opts(&resumed, true))).unwrap();
+    assert_eq!(r2.resumed_from_step, Some(step));
+    assert_eq!(r2.steps, report.steps);
+    let (a, b) = (last_snapshot(&full), last_snapshot(&resumed));
+    assert_eq!(a.0.file_name(), b.0.file_name());
+    assert!(a.1 == b.1, "final snapshots differ");
+    assert_eq!(
+        std::fs::read_to_string(resumed.join("diagnostics.csv")).unwrap(),
+        diag
+    );
+    let imp2 = impact_table(&resumed);
+    for k in ["beta_a", "beta_b", "ejecta_mass_kg", "cone_angle_deg"] {
+        assert_eq!(imp.get(k), imp2.get(k), "{k}");
+    }
+}
