@@ -25,7 +25,8 @@ fn tiny_scenario(dir: &Path) -> PathBuf {
         text.replace(from, to)
     };
     let mut t = replace(text, "end_time_s = 3600.0", "end_time_s = 60.0");
-    t = replace(t, "interval_s = 20.0", "interval_s = 10.0");
+    t = replace(t, "interval_s = 20.0 ", "interval_s = 10.0 ");
+    t = replace(t, "snapshot_every_outputs = 15 ", "snapshot_every_outputs = 2 ");
     t = replace(
         t,
         "checkpoint_every_minutes = 1.0",
@@ -33,7 +34,7 @@ fn tiny_scenario(dir: &Path) -> PathBuf {
     );
     t = replace(t, "checkpoints_kept = 2", "checkpoints_kept = 100");
     t = replace(t, "switch_time_s = 30.0", "switch_time_s = 20.0");
-    t = replace(t, "duration_s = 20.0", "duration_s = 10.0");
+    t = replace(t, "duration_s = 10.0", "duration_s = 5.0");
     t = replace(t, "particle_count = 8000", "particle_count = 1500");
     t = replace(t, "softening_m = 6.0", "softening_m = 10.0");
     t = replace(t, "stop_on_plateau = true", "stop_on_plateau = false");

@@ -194,6 +194,7 @@ pub fn run_one(
         format: None,
         progress: false,
         threads: pool.current_num_threads(),
+        resolution: None,
     };
     let scenario = dir.join("scenario.toml");
     // A panic in the solver is a failed run, not a failed campaign.

@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use crate::impact::Resolution;
 use crate::sph::io::out_dir::{self, Existing};
 use crate::sph::run::{RunOptions, run as run_scenario};
 use crate::sph::scenario::{Scenario, SnapshotFormat};
@@ -32,6 +33,11 @@ pub struct SimulateArgs {
     /// the scenario's `[output] format`, else vtu).
     #[arg(long)]
     pub format: Option<SnapshotFormat>,
+    /// Resolution preset for impact scenarios: `coarse` (8 000 target particles), `medium`
+    /// (16 000) or `fine` (32 000); the gravity softening scales with the spacing. Default: the
+    /// scenario's own particle count.
+    #[arg(long)]
+    pub resolution: Option<Resolution>,
     /// No progress bar and no final report on stderr.
     #[arg(long)]
     pub quiet: bool,
@@ -63,6 +69,7 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<()> {
         format: args.format,
         progress: !args.quiet,
         threads: pool.current_num_threads(),
+        resolution: args.resolution,
     };
     let report = pool.install(|| run_scenario(&args.scenario, &opts))?;
     if report.already_finished {

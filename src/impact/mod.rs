@@ -7,11 +7,13 @@ pub mod driver;
 pub mod projectile;
 pub mod record;
 pub mod removal;
+pub mod resolution;
 
 pub use driver::{ImpactReport, ImpactSetup, PhaseError, RunPhases};
 pub use projectile::{Deposition, ProjectileSpec, Representation, deposit};
 pub use record::{ImpactDiagnosticsSpec, ImpactRecorder, ImpactSummary};
 pub use removal::{RemovalSpec, remove_escaping};
+pub use resolution::Resolution;
 
 /// Model-field names of the pre-impact position (m), kept per particle for the displaced mass
 /// and for `ejecta analyze --initial` on any later snapshot.

@@ -8,7 +8,8 @@ use crate::diagnostics::DiagnosticsError;
 use crate::diagnostics::beta::Impact;
 use crate::diagnostics::cone::{ConeSettings, SpeedBand};
 use crate::diagnostics::ejecta::{EscapeSettings, ParticleView, PotentialModel};
-use crate::diagnostics::evaluate::{Displacement, Settings, evaluate};
+use crate::diagnostics::ejecta::displaced_mass_kg;
+use crate::diagnostics::evaluate::{Settings, evaluate};
 use crate::diagnostics::timeseries::{growth_stop_time_s, plateau};
 use crate::sph::conservation::Conserved;
 use crate::sph::integrator::Simulation;
@@ -115,7 +116,8 @@ pub struct ImpactSummary {
     pub cone_angle_0p1_1mps_deg: Option<f64>,
     /// Cone opening angle, 1–10 m/s (degrees).
     pub cone_angle_1_10mps_deg: Option<f64>,
-    /// Bound mass moved more than one initial spacing (kg).
+    /// Bound mass moved more than one initial spacing relative to the bound body's centre of
+    /// mass (kg).
     pub displaced_mass_kg: f64,
     /// a/b of the bound body.
     pub axis_ratio_ab: f64,
@@ -266,16 +268,29 @@ impl ImpactRecorder {
             },
             bands: self.bands(),
         };
-        let x0 = initial_positions(p);
-        let d = evaluate(
-            &view,
-            &settings,
-            x0.as_ref().map(|x0| Displacement {
-                initial_position_m: x0,
-                threshold_m: self.threshold_m,
-            }),
-        )
-        .map_err(err)?;
+        let d = evaluate(&view, &settings, None).map_err(err)?;
+        // Displacement relative to the body: the impact moves the whole bound body by
+        // Δv·t (≈ 3 mm/s × 1 h ≈ 10 m for DART, more than a spacing), which is not cratering.
+        let displaced = match initial_positions(p) {
+            Some(x0) => {
+                let m_all: f64 = p.mass_kg.iter().sum();
+                let mut c0 = [0.0; 3];
+                for (x, m) in x0.iter().zip(&p.mass_kg) {
+                    for (c, xk) in c0.iter_mut().zip(x) {
+                        *c += m * xk / m_all;
+                    }
+                }
+                let shift: [f64; 3] =
+                    std::array::from_fn(|k| d.classification.bound_centre_m[k] - c0[k]);
+                let moved: Vec<[f64; 3]> = x0
+                    .iter()
+                    .map(|x| std::array::from_fn(|k| x[k] + shift[k]))
+                    .collect();
+                displaced_mass_kg(&view, &d.classification, &moved, self.threshold_m)
+                    .map_err(err)?
+            }
+            None => 0.0,
+        };
         let c = sim.conserved();
         let r = &self.reference;
         let mu = self.impact.impactor_mass_kg * dir.iter().map(|v| v * v).sum::<f64>().sqrt();
@@ -293,7 +308,7 @@ impl ImpactRecorder {
             beta_a: d.beta.beta_a,
             beta_b,
             ejecta_mass_kg: d.ejected_mass_kg,
-            displaced_mass_kg: d.displaced_mass_kg.unwrap_or(0.0),
+            displaced_mass_kg: displaced,
             bound_mass_kg: d.classification.bound_mass_kg,
             axis_ratio_ab: d.shape.axis_ratio_ab,
             removed_particles: p.removed_mask().iter().filter(|&&r| r).count(),

@@ -13,6 +13,7 @@ use std::path::Path;
 use anyhow::{Context, Result, anyhow, bail};
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::invert::obsfile::ObsFile;
 use inference::Likelihood;
@@ -371,6 +372,7 @@ fn draw_bands(
         .x_desc("ejecta speed |v − v_cm| (m/s), log axis; bar = band")
         .y_desc("cone opening angle (°)")
         .x_label_formatter(&|v| short(*v))
+        .y_label_formatter(&|v| format!("{v:.0}"))
         .draw()
         .map_err(plot_err)?;
     for (k, o) in observed.iter().enumerate() {
@@ -413,6 +415,23 @@ fn draw_bands(
             continue;
         }
         let p = axis.place(b);
+        // Overlapping bands (1–5 and 1–10 m/s) are told apart by a label above each point.
+        // Alternately above and below, so neighbouring bands' labels do not collide.
+        let (dy, v) = if drawn % 2 == 0 {
+            (2.5, VPos::Bottom)
+        } else {
+            (-2.5, VPos::Top)
+        };
+        chart
+            .draw_series(std::iter::once(Text::new(
+                b.describe(),
+                (p.centre, *a + dy),
+                ("sans-serif", 12)
+                    .into_font()
+                    .color(&model.mix(0.8))
+                    .pos(Pos::new(HPos::Center, v)),
+            )))
+            .map_err(plot_err)?;
         chart
             .draw_series(std::iter::once(PathElement::new(
                 [(p.lo, *a), (p.hi, *a)],
@@ -463,6 +482,7 @@ fn draw_history(area: &DrawingArea<BitMapBackend, Shift>, series: &ConeSeries) -
             (a.min(t), b.max(t))
         });
     let t1 = if t1 > t0 { t1 } else { t0 + 1.0 };
+    let (t0, t1) = (t0 - 0.03 * (t1 - t0), t1 + 0.03 * (t1 - t0));
     let mut chart = ChartBuilder::on(area)
         .caption("Named bands against time", ("sans-serif", 16))
         .margin(15)
@@ -475,6 +495,8 @@ fn draw_history(area: &DrawingArea<BitMapBackend, Shift>, series: &ConeSeries) -
         .max_light_lines(0)
         .x_desc("time (s)")
         .y_desc("cone opening angle (°)")
+        .x_label_formatter(&|v| short(*v))
+        .y_label_formatter(&|v| format!("{v:.0}"))
         .draw()
         .map_err(plot_err)?;
     let mut any = false;

@@ -21,7 +21,7 @@ use super::particles::Particles;
 use super::relaxation::RelaxationReport;
 use super::scenario::TargetSummary;
 use super::scenario::{Scenario, ScenarioError, SnapshotFormat};
-use crate::impact::{ImpactReport, PhaseError, RunPhases};
+use crate::impact::{ImpactReport, PhaseError, Resolution, RunPhases};
 
 /// Command-line level options of a run.
 #[derive(Clone, Debug)]
@@ -36,6 +36,9 @@ pub struct RunOptions {
     pub progress: bool,
     /// Worker threads in use (recorded in the summary).
     pub threads: usize,
+    /// Resolution preset applied to the scenario's target (`--resolution`); part of the
+    /// run's identity for resumes.
+    pub resolution: Option<Resolution>,
 }
 
 /// What a finished run reports.
@@ -196,12 +199,28 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
         path: scenario_path.to_path_buf(),
         source,
     })?;
-    let sha: [u8; 32] = Sha256::digest(&text).into();
+    // A resolution preset changes the run: it is part of the identity checkpoints carry.
+    let mut hasher = Sha256::new();
+    hasher.update(&text);
+    if let Some(r) = opts.resolution {
+        hasher.update(format!("\nresolution = {r}\n").as_bytes());
+    }
+    let sha: [u8; 32] = hasher.finalize().into();
     let text = String::from_utf8(text).map_err(|e| ScenarioError::Parse {
         path: scenario_path.to_path_buf(),
         message: format!("not UTF-8: {e}"),
     })?;
-    let scenario = Scenario::from_toml(&text, scenario_path)?;
+    let mut scenario = Scenario::from_toml(&text, scenario_path)?;
+    if let Some(r) = opts.resolution
+        && !r.apply(&mut scenario)
+    {
+        return Err(ScenarioError::Invalid {
+            path: scenario_path.to_path_buf(),
+            key: "initial".into(),
+            message: format!("--resolution {r} needs a `target` initial condition"),
+        }
+        .into());
+    }
     let base = scenario_path.parent().unwrap_or(Path::new("."));
     let setup = scenario.build(scenario_path, base)?;
     let target_summary = setup.target.clone();
@@ -407,11 +426,14 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
             return Err(e.into());
         }
         if at_output {
-            out.snapshot(&sim, next_output)?;
-            snapshots_written += 1;
+            stopped_on_plateau = phases.at_output(&sim)?;
+            let last = stopped_on_plateau || sim.time_s >= end;
+            if next_output % scenario.output.snapshot_every_outputs == 0 || last {
+                out.snapshot(&sim, next_output)?;
+                snapshots_written += 1;
+            }
             next_output += 1;
             out.append_log(&log_row(&sim, Some(&limit)))?;
-            stopped_on_plateau = phases.at_output(&sim)?;
         } else if sim.step % scenario.output.log_every_steps == 0 {
             out.append_log(&log_row(&sim, Some(&limit)))?;
         }
@@ -539,6 +561,8 @@ struct Provenance {
     scenario_sha256: String,
     threads: usize,
     snapshot_format: SnapshotFormat,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    resolution: Option<Resolution>,
 }
 
 fn write_summary(
@@ -559,6 +583,7 @@ fn write_summary(
             scenario_sha256: hex(sha),
             threads: opts.threads,
             snapshot_format: opts.format.unwrap_or(scenario.output.format),
+            resolution: opts.resolution,
         },
         run: report,
         target: extras.target,

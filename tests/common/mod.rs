@@ -125,6 +125,7 @@ pub fn opts(out: &Path, resume: bool) -> RunOptions {
         format: None,
         progress: false,
         threads: 1,
+        resolution: None,
     }
 }
 

@@ -9,7 +9,12 @@
 use std::path::{Path, PathBuf};
 
 /// Files a run writes directly into its output folder.
-pub const RUN_FILES: [&str; 2] = ["log.csv", "summary.toml"];
+pub const RUN_FILES: [&str; 4] = [
+    "log.csv",
+    "summary.toml",
+    "diagnostics.csv",
+    "impact_setup.json",
+];
 /// Sub-folder of the snapshots.
 pub const SNAPSHOT_DIR: &str = "snapshots";
 /// Sub-folder of the checkpoints.

@@ -188,6 +188,9 @@ pub struct OutputSection {
     pub checkpoint_every_minutes: Option<f64>,
     /// Number of most recent checkpoints kept on disk.
     pub checkpoints_kept: usize,
+    /// Write a snapshot at every k-th output time only (the first and the last always); the
+    /// impact diagnostics and the log still see every output time. Default 1.
+    pub snapshot_every_outputs: u64,
 }
 
 impl Default for OutputSection {
@@ -199,6 +202,7 @@ impl Default for OutputSection {
             checkpoint_every_steps: None,
             checkpoint_every_minutes: None,
             checkpoints_kept: 2,
+            snapshot_every_outputs: 1,
         }
     }
 }
@@ -426,6 +430,9 @@ impl Scenario {
                     ),
                 ));
             }
+        }
+        if self.output.snapshot_every_outputs == 0 {
+            return Err(bad("output.snapshot_every_outputs", "must be ≥ 1".into()));
         }
         if self.output.log_every_steps == 0 {
             return Err(bad("output.log_every_steps", "must be ≥ 1".into()));

@@ -1,0 +1,285 @@
+//! `ejecta plot slice` and `ejecta plot cone` on a synthetic run folder written here (no solver run).
+
+mod common;
+
+use std::fmt::Write as _;
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::Output;
+
+use common::{ejecta, fails};
+use ejecta::plot::slice::{ImpactMarker, SliceInput, read_particles, slice_figure};
+
+const SPACING_M: f64 = 4.0;
+const RADIUS_M: f64 = 20.0;
+
+/// Lattice points (spacing 4 m) of a ball of radius 20 m.
+fn ball() -> Vec<[f64; 3]> {
+    let mut v = Vec::new();
+    for i in -5i32..=5 {
+        for j in -5i32..=5 {
+            for k in -5i32..=5 {
+                let p = [i, j, k].map(|c| f64::from(c) * SPACING_M);
+                if p.iter().map(|c| c * c).sum::<f64>() <= RADIUS_M * RADIUS_M {
+                    v.push(p);
+                }
+            }
+        }
+    }
+    v
+}
+
+/// Is `p` in the crater the synthetic impact dug (top cap of the ball)?
+fn in_crater(p: &[f64; 3]) -> bool {
+    p[2] >= 12.0 && p[0].abs() <= 4.0 && p[1].abs() <= 4.0
+}
+
+/// A csv snapshot of the ball; when `after` is set, crater particles are removed (and moved far
+/// away, where a figure that drew them would have to show them) and the rest pushed down 1 m in
+/// the crater's neighbourhood. `initial` adds the initial_x/y/z fields; `boulders` marks the
+/// lower half as boulder material.
+fn snapshot(after: bool, initial: bool) -> String {
+    let mut s = String::from(
+        "x,y,z,vx,vy,vz,mass,density,pressure,internal_energy,smoothing_length,material,removed",
+    );
+    if initial {
+        s.push_str(",initial_x,initial_y,initial_z");
+    }
+    s.push('\n');
+    let mass = 1760.0 * SPACING_M.powi(3);
+    for p in ball() {
+        let removed = after && in_crater(&p);
+        let mut x = p;
+        if removed {
+            x = [p[0], p[1], 500.0];
+        } else if after && p[2] >= 8.0 {
+            x[2] -= 1.0;
+        }
+        let material = if p[2] < 0.0 { "boulder" } else { "matrix" };
+        write!(
+            s,
+            "{},{},{},0,0,0,{mass},1760,0,0,5,{material},{}",
+            x[0],
+            x[1],
+            x[2],
+            u8::from(removed)
+        )
+        .unwrap();
+        if initial {
+            write!(s, ",{},{},{}", p[0], p[1], p[2]).unwrap();
+        }
+        s.push('\n');
+    }
+    s
+}
+
+const SUMMARY: &str = "\
+[target]
+spacing_m = 4.0
+mass_kg = 5.0e8
+volume_m3 = 33510.3
+
+[impact.setup]
+spacing_m = 4.0
+
+[impact.setup.deposition]
+impact_point_m = [0.0, 0.0, 20.0]
+direction = [0.0, 0.0, -1.0]
+";
+
+/// Named bands, then the scenario's list (with a repeat and an empty band).
+const DIAGNOSTICS: &str = "\
+time_s,beta_a,cone_esc_1_deg,cone_0p1_1_deg,cone_1_10_deg,cone_esc_1_deg,cone_1_5_deg,cone_10_inf_deg
+0,1,NaN,NaN,NaN,NaN,NaN,NaN
+10,2.1,150,148,130,150,131,NaN
+20,2.3,142,141,126,142,127,NaN
+";
+
+fn run_dir(initial: bool) -> (tempfile::TempDir, PathBuf) {
+    let tmp = tempfile::tempdir().unwrap();
+    let run = tmp.path().join("run");
+    fs::create_dir_all(run.join("snapshots")).unwrap();
+    fs::write(run.join("snapshots/00000.csv"), snapshot(false, initial)).unwrap();
+    fs::write(run.join("snapshots/00001.csv"), snapshot(true, initial)).unwrap();
+    fs::write(run.join("summary.toml"), SUMMARY).unwrap();
+    fs::write(run.join("diagnostics.csv"), DIAGNOSTICS).unwrap();
+    (tmp, run)
+}
+
+/// Width and height from a PNG's IHDR chunk.
+fn png_size(path: &Path) -> (u32, u32) {
+    let b = fs::read(path).unwrap();
+    assert_eq!(
+        &b[..8],
+        b"\x89PNG\r\n\x1a\n",
+        "{} is not a PNG",
+        path.display()
+    );
+    assert!(b.len() > 10_000, "{} is nearly empty", path.display());
+    let be = |o: usize| u32::from_be_bytes([b[o], b[o + 1], b[o + 2], b[o + 3]]);
+    (be(16), be(20))
+}
+
+fn stderr_ok(out: &Output) -> String {
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(out.status.success(), "ejecta failed:\n{stderr}");
+    stderr
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn slice_counts_the_slab_and_hides_removed_particles() {
+    let (_tmp, run) = run_dir(true);
+    let p = read_particles(&run.join("snapshots/00001.csv")).unwrap();
+    let removed = ball().iter().filter(|q| in_crater(q)).count();
+    assert_eq!(p.removed.iter().filter(|r| **r).count(), removed);
+    assert!((p.mean_spacing_m.unwrap() - SPACING_M).abs() < 1e-9);
+    let out = run.join("lib.png");
+    let stats = slice_figure(
+        &out,
+        &SliceInput {
+            title: "test",
+            particles: &p,
+            outline_from_m: p.initial_m.as_deref(),
+            impact: Some(ImpactMarker {
+                point_m: [0.0, 0.0, 20.0],
+                direction: [0.0, 0.0, -1.0],
+            }),
+            half_width_m: 5.0,
+        },
+    )
+    .unwrap();
+    // The slab |x| ≤ 5 m holds the lattice layers x = −4, 0, 4; |z| ≤ 5 m likewise (none of it
+    // is in the crater).
+    let count = |n: usize| {
+        ball()
+            .iter()
+            .filter(|q| q[n].abs() <= 5.0 && !in_crater(q))
+            .count()
+    };
+    assert_eq!(stats.drawn, [count(0), count(2)]);
+    assert_eq!(stats.outside_view, [0, 0]);
+    assert_eq!(stats.removed, removed);
+    // The outline of the x = 0 slab: the hull of a lattice disc of radius 20 m projected from three
+    // layers. Its extreme points are (±20, 0) and (0, ±20) and their lattice neighbours: at least 8.
+    assert!(stats.outline_vertices.iter().all(|&v| v >= 8), "{stats:?}");
+    assert_eq!(png_size(&out), ejecta::plot::slice::SLICE_FIGURE_SIZE);
+    assert!(!run.join("lib.tmp.png").exists());
+}
+
+#[test]
+fn slice_command_writes_the_figure() {
+    let (_tmp, run) = run_dir(true);
+    let err = stderr_ok(&ejecta(&run, &["plot", "slice", s(&run)]));
+    assert!(err.contains("wrote") && err.contains("slab ±4 m"), "{err}");
+    assert!(
+        err.contains("removed (escaped) particles not drawn"),
+        "{err}"
+    );
+    assert_eq!(png_size(&run.join("slice.png")), (1400, 720));
+    // An explicit snapshot and output, a chosen half-width.
+    let out = run.join("first.png");
+    let err = stderr_ok(&ejecta(
+        &run,
+        &[
+            "plot",
+            "slice",
+            s(&run),
+            "--snapshot",
+            "0",
+            "--out",
+            s(&out),
+            "--half-width-m",
+            "2",
+        ],
+    ));
+    assert!(err.contains("slab ±2 m"), "{err}");
+    assert_eq!(png_size(&out), (1400, 720));
+}
+
+#[test]
+fn slice_traces_the_outline_from_the_first_snapshot_without_initial_fields() {
+    let (_tmp, run) = run_dir(false);
+    let err = stderr_ok(&ejecta(&run, &["plot", "slice", s(&run)]));
+    assert!(err.contains("outline is traced from"), "{err}");
+    assert_eq!(png_size(&run.join("slice.png")), (1400, 720));
+}
+
+#[test]
+fn cone_command_draws_bands_and_observations() {
+    let (_tmp, run) = run_dir(true);
+    let obs = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/dart.toml");
+    let err = stderr_ok(&ejecta(&run, &["plot", "cone", s(&run), "--obs", s(&obs)]));
+    // The empty band is skipped with a note; the others are not.
+    assert!(
+        err.contains("cone_10_inf_deg") && err.contains("NaN"),
+        "{err}"
+    );
+    assert!(!err.contains("cone_1_5_deg"), "{err}");
+    assert!(!err.contains("observed ranges"), "{err}");
+    assert_eq!(png_size(&run.join("cone.png")), (1400, 620));
+    // Without the observation file: a note, and still a figure.
+    let out = run.join("noobs.png");
+    let err = stderr_ok(&ejecta(
+        &run,
+        &[
+            "plot",
+            "cone",
+            s(&run),
+            "--out",
+            s(&out),
+            "--obs",
+            "absent.toml",
+        ],
+    ));
+    assert!(err.contains("absent.toml not found"), "{err}");
+    assert_eq!(png_size(&out), (1400, 620));
+}
+
+#[test]
+fn errors_name_the_missing_path() {
+    let (tmp, run) = run_dir(true);
+    let missing = tmp.path().join("nope");
+    for fig in ["slice", "cone"] {
+        let err = fails(&ejecta(tmp.path(), &["plot", fig, s(&missing)]));
+        assert!(
+            err.contains("does not exist") && err.contains("nope"),
+            "{err}"
+        );
+    }
+    let bare = tmp.path().join("bare");
+    fs::create_dir_all(bare.join("snapshots")).unwrap();
+    let err = fails(&ejecta(tmp.path(), &["plot", "slice", s(&bare)]));
+    assert!(
+        err.contains("no snapshots") && err.contains("snapshots"),
+        "{err}"
+    );
+    let err = fails(&ejecta(tmp.path(), &["plot", "cone", s(&bare)]));
+    assert!(err.contains("diagnostics.csv not found"), "{err}");
+    let err = fails(&ejecta(
+        tmp.path(),
+        &["plot", "slice", s(&run), "--snapshot", "7"],
+    ));
+    assert!(err.contains("00007.csv"), "{err}");
+    // Never overwrite an input.
+    let diag = run.join("diagnostics.csv");
+    let err = fails(&ejecta(
+        tmp.path(),
+        &["plot", "cone", s(&run), "--out", s(&diag)],
+    ));
+    assert!(err.contains("also an input"), "{err}");
+    let snap = run.join("snapshots/00001.csv");
+    let err = fails(&ejecta(
+        tmp.path(),
+        &["plot", "slice", s(&run), "--out", s(&snap)],
+    ));
+    assert!(err.contains("also an input"), "{err}");
+    assert!(fs::read_to_string(&diag).unwrap().starts_with("time_s"));
+    // A broken snapshot names line and column.
+    fs::write(&snap, "x,y,z\n1,2,3\n1,oops,3\n").unwrap();
+    let err = fails(&ejecta(tmp.path(), &["plot", "slice", s(&run)]));
+    assert!(err.contains("line 3") && err.contains("`y`"), "{err}");
+}
