@@ -26,7 +26,11 @@ fn tiny_scenario(dir: &Path) -> PathBuf {
     };
     let mut t = replace(text, "end_time_s = 3600.0", "end_time_s = 60.0");
     t = replace(t, "interval_s = 20.0 ", "interval_s = 10.0 ");
-    t = replace(t, "snapshot_every_outputs = 15 ", "snapshot_every_outputs = 2 ");
+    t = replace(
+        t,
+        "snapshot_every_outputs = 15 ",
+        "snapshot_every_outputs = 2 ",
+    );
     t = replace(
         t,
         "checkpoint_every_minutes = 1.0",

@@ -9,7 +9,7 @@
 //! reshaped for a = 0.5, run to 6√(H0/g), twice the collapse time 3√(H0/g) (validation.md §7).
 //! The CI resolutions (20 particles across L0 at a = 2, 24 across H0 at a = 0.5) take about
 //! 10–25 s each on 2 cores. `cargo test --release --test sph_column_collapse -- --ignored`
-//! repeats both at 30 particles across the narrower side and draws
+//! repeats both at 30 and 40 particles across the narrower side and draws
 //! `docs/figures/column-collapse.png`; the numbers are in `docs/physics.md` ("Granular column
 //! collapse").
 
@@ -109,9 +109,6 @@ fn collapse(c: Column) -> Collapse {
             panic!("the sand is Drucker–Prager");
         };
         dp.cohesion_pa = c.cohesion_pa;
-        if let Ok(a) = std::env::var("ALPHA") {
-            m.viscosity.alpha = a.parse().unwrap();
-        }
     }
     let gravity = scenario.gravity;
     let setup = scenario.build(&path, path.parent().unwrap()).unwrap();
@@ -193,12 +190,6 @@ fn run(c: Column, t_end: f64) -> (Deposit, Vec<[f64; 3]>) {
         r.sim.advance(end - r.sim.time_s).unwrap();
     }
     let d = measure(&r);
-    for k in [1usize, 2, 3, 4] {
-        let x = moving(&r);
-        let link2 = (1.5 * r.spacing_m).powi(2);
-        let front = x.iter().filter(|a| x.iter().filter(|b| (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) < link2).count() > k).map(|a| a[0]).fold(f64::NEG_INFINITY, f64::max) + 0.5 * r.spacing_m;
-        eprintln!("k>{k}: runout {:.4}", (front - r.width_m) / r.width_m);
-    }
     eprintln!(
         "{c:?}: {} particles, {} steps: {d:?} (law: runout {:.3}, height {:.3})",
         r.sim.particles.len(),
@@ -251,7 +242,10 @@ fn aspect_half_runs_out_as_lube_2005() {
     let (d, _) = run(c, END_TIME);
     check_runout(c, &d);
     // Below a = 1.15 the top of the column is left intact (Lube 2005: H∞ = H0).
-    assert!((d.height / lube_height(c.aspect) - 1.0).abs() < 0.02, "{d:?}");
+    assert!(
+        (d.height / lube_height(c.aspect) - 1.0).abs() < 0.02,
+        "{d:?}"
+    );
 }
 
 #[test]
@@ -278,19 +272,28 @@ fn cohesive_column_stands() {
         cells: 12,
         cohesion_pa: 10.0 * 2000.0 * G_MS2 * 0.2,
     };
-    // Half the collapse time: the cohesionless column has run out by ≈ 1.1 L0 by then.
+    // Half the collapse time: the front has not moved by half a spacing, the top stays.
     let (d, _) = run(c, 1.5);
     assert!(d.runout.abs() < 0.5 / 12.0, "{d:?}");
     assert!((d.height / c.aspect - 1.0).abs() < 0.02, "{d:?}");
+    // The same column without cohesion has run out by about 1 L0 by then.
+    let (d, _) = run(
+        Column {
+            cohesion_pa: 0.0,
+            ..c
+        },
+        1.5,
+    );
+    assert!(d.runout > 0.7, "{d:?}");
 }
 
 #[test]
-#[ignore = "fine resolution (30 particles across) and the figure: about 2 min on 2 cores"]
+#[ignore = "30 and 40 particles across, and the figure: about 6 min on 2 cores"]
 fn resolution_study_and_figure() {
     let mut points = Vec::new();
     let mut shapes = Vec::new();
     for (aspect, coarse) in [(0.5, 24), (2.0, 20)] {
-        for cells in [coarse, 30] {
+        for cells in [coarse, 30, 40] {
             let c = Column {
                 aspect,
                 cells,
@@ -298,7 +301,7 @@ fn resolution_study_and_figure() {
             };
             let (d, shape) = run(c, END_TIME);
             points.push((aspect, cells, d.runout));
-            if cells == 30 {
+            if cells == 40 {
                 shapes.push((aspect, shape));
             }
         }
@@ -337,36 +340,43 @@ mod figure {
                 .margin(10)
                 .x_label_area_size(36)
                 .y_label_area_size(44)
-                .build_cartesian_2d(0.0..3.0, 0.0..4.0)
+                .build_cartesian_2d(0.0..3.0, 0.0..3.6)
                 .map_err(|e| e.to_string())?;
             chart
                 .configure_mesh()
+                .light_line_style(WHITE)
                 .x_desc("a = H0/L0")
                 .y_desc("(L∞ − L0)/L0")
                 .label_style(("sans-serif", 13))
                 .draw()
                 .map_err(|e| e.to_string())?;
-            let law: Vec<(f64, f64)> = (1..=300)
-                .map(|k| {
-                    let a = k as f64 * 0.01;
-                    (a, super::lube_runout(a))
-                })
-                .collect();
-            for (scale, style) in [
-                (1.0, BLACK.stroke_width(2)),
-                (1.0 - super::GATE, BLACK.mix(0.4).stroke_width(1)),
-                (1.0 + super::GATE, BLACK.mix(0.4).stroke_width(1)),
-            ] {
-                let series = chart
-                    .draw_series(LineSeries::new(
-                        law.iter().map(|&(a, r)| (a, scale * r)),
-                        style,
-                    ))
-                    .map_err(|e| e.to_string())?;
-                if scale == 1.0 {
-                    series
-                        .label("Lube et al. 2005 (±15 %)")
-                        .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], BLACK));
+            // The two branches as validation.md §7 quotes them; their prefactors do not meet
+            // at a = 2.3 (2.76 against 3.31), so each is drawn over its own range.
+            let branch = |lo: f64, hi: f64| -> Vec<(f64, f64)> {
+                (0..=200)
+                    .map(|k| {
+                        let a = lo + (hi - lo) * k as f64 / 200.0;
+                        (a, super::lube_runout(a))
+                    })
+                    .collect()
+            };
+            for law in [branch(0.0, 2.2999), branch(2.3, 3.0)] {
+                for (scale, style) in [
+                    (1.0, BLACK.stroke_width(2)),
+                    (1.0 - super::GATE, BLACK.mix(0.4).stroke_width(1)),
+                    (1.0 + super::GATE, BLACK.mix(0.4).stroke_width(1)),
+                ] {
+                    let series = chart
+                        .draw_series(LineSeries::new(
+                            law.iter().map(|&(a, r)| (a, scale * r)),
+                            style,
+                        ))
+                        .map_err(|e| e.to_string())?;
+                    if scale == 1.0 && law[0].0 == 0.0 {
+                        series
+                            .label("Lube et al. 2005 (±15 %)")
+                            .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], BLACK));
+                    }
                 }
             }
             let cells: Vec<usize> = {
@@ -376,7 +386,7 @@ mod figure {
                 c
             };
             for (k, n) in cells.iter().enumerate() {
-                let colour = Palette99::pick(k).to_rgba();
+                let colour = [RED, GREEN, BLUE, MAGENTA][k % 4];
                 chart
                     .draw_series(
                         points
@@ -398,7 +408,7 @@ mod figure {
                 .map_err(|e| e.to_string())?;
 
             let mut chart = ChartBuilder::on(&right)
-                .caption("Deposits (30 across), units of L0", ("sans-serif", 18))
+                .caption("Deposits (40 across), units of L0", ("sans-serif", 18))
                 .margin(10)
                 .x_label_area_size(36)
                 .y_label_area_size(36)
@@ -406,15 +416,20 @@ mod figure {
                 .map_err(|e| e.to_string())?;
             chart
                 .configure_mesh()
+                .light_line_style(WHITE)
                 .x_desc("x/L0")
                 .y_desc("y/L0")
                 .label_style(("sans-serif", 13))
                 .draw()
                 .map_err(|e| e.to_string())?;
-            for (k, (aspect, x)) in shapes.iter().enumerate() {
+            // The taller column's deposit first, so the smaller one stays visible on top.
+            for (k, (aspect, x)) in shapes.iter().enumerate().rev() {
                 let colour = if k == 0 { BLUE } else { RED };
                 chart
-                    .draw_series(x.iter().map(|p| Circle::new((p[0], p[1]), 1, colour.filled())))
+                    .draw_series(
+                        x.iter()
+                            .map(|p| Circle::new((p[0], p[1]), 1, colour.filled())),
+                    )
                     .map_err(|e| e.to_string())?
                     .label(format!("a = {aspect}"))
                     .legend(move |(x, y)| Circle::new((x + 9, y), 4, colour.filled()));
@@ -431,12 +446,4 @@ mod figure {
         }
         std::fs::rename(&tmp, path).map_err(|e| e.to_string())
     }
-}
-
-#[test]
-fn probe() {
-    let c = Column { aspect: std::env::var("ASP").unwrap().parse().unwrap(), cells: std::env::var("CELLS").unwrap().parse().unwrap(), cohesion_pa: 0.0 };
-    let t = std::time::Instant::now();
-    run(c, END_TIME);
-    eprintln!("{:.1} s", t.elapsed().as_secs_f64());
 }

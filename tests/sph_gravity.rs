@@ -58,6 +58,12 @@ fn relaxed_sphere_is_lithostatic_and_at_rest() {
         damping_time_s: 0.4,
     };
     let report = relax(&mut sim, &r, |_| {}).unwrap();
+    // The free-fall speed √(Gρ)R is 1 here (0.030 m/s for Dimorphos, R = 75.6 m, ρ = 2400).
+    // A strengthless SPH fluid keeps a weak steady circulation against the damping (particle
+    // disorder, ~1e-3 of g; the same with θ = 0.3, so not the tree): the largest speed left
+    // is 3.6e-3, i.e. 1.1e-4 m/s at Dimorphos scale, at physics.md's 1e-4 m/s gate. The
+    // Dimorphos target with its frictional matrix relaxes to 2e-9 m/s (docs/validation.md).
+    assert!(report.residual_speed_ms < 5e-3, "{report:?}");
     let p = &sim.particles;
     let n = p.len();
     let rho: f64 = p.mass_kg.iter().sum::<f64>() / (4.0 / 3.0 * std::f64::consts::PI);

@@ -157,8 +157,9 @@ fn lookup_vec3(table: &toml::Table, key: &str) -> Option<[f64; 3]> {
     <[f64; 3]>::try_from(x).ok()
 }
 
-/// `time_s` of data row `index` of the run's diagnostics.csv (one row per output, the same
-/// cadence as the snapshots), if it has one.
+/// `time_s` of data row `index` of the run's diagnostics.csv, if it has one: the file has a row
+/// per output time from t = 0, and snapshot `NNNNN` is output `NNNNN` (also when
+/// `output.snapshot_every_outputs` skips some).
 fn output_time(dir: &Path, index: u64) -> Option<f64> {
     let mut rdr = csv::ReaderBuilder::new()
         .comment(Some(b'#'))
@@ -179,7 +180,8 @@ fn slice(args: &SliceArgs) -> Result<()> {
         .unwrap_or_else(|| args.run_dir.join("slice.png"));
     let first = args.run_dir.join("snapshots").join("00000.csv");
     let summary_path = args.run_dir.join("summary.toml");
-    crate::provenance::ensure_distinct(&out, &[&snap_path, &first, &summary_path])?;
+    let diag = args.run_dir.join("diagnostics.csv");
+    crate::provenance::ensure_distinct(&out, &[&snap_path, &first, &summary_path, &diag])?;
     let particles = read_particles(&snap_path)?;
     let first_snapshot;
     let outline_from_m = match &particles.initial_m {
@@ -282,7 +284,8 @@ fn cone(args: &ConeArgs) -> Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| args.run_dir.join("cone.png"));
-    crate::provenance::ensure_distinct(&out, &[&diag, &args.obs])?;
+    let summary_path = args.run_dir.join("summary.toml");
+    crate::provenance::ensure_distinct(&out, &[&diag, &args.obs, &summary_path])?;
     let series = ConeSeries::read(&diag)?;
     let observed = if args.obs.is_file() {
         let obs = ObsFile::load(&args.obs)?;

@@ -257,6 +257,7 @@ fn bound_potential(
                 opening_angle,
                 softening_m,
                 g: s.g,
+                ..Default::default()
             };
             tree.accelerations(p.position_m, &settings).1
         }

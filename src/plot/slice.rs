@@ -104,12 +104,8 @@ pub fn read_particles(path: &Path) -> Result<SliceParticles> {
                 .unwrap_or("?")
                 .to_string(),
         );
-        p.removed.push(
-            removed_col
-                .map(|j| num(j))
-                .transpose()?
-                .is_some_and(|r| r != 0.0),
-        );
+        p.removed
+            .push(removed_col.map(&num).transpose()?.is_some_and(|r| r != 0.0));
         if let Some((m, rho)) = spacing_cols {
             let (m, rho) = (num(m)?, num(rho)?);
             if m > 0.0 && rho > 0.0 {
@@ -331,7 +327,6 @@ fn material_colours(names: &[String]) -> Vec<(String, RGBColor)> {
         .collect()
 }
 
-#[allow(clippy::too_many_lines)]
 fn draw_panel(
     area: &DrawingArea<BitMapBackend, Shift>,
     plane: &Plane,

@@ -19,7 +19,7 @@ use super::derivatives::{
     evaluate_with_models, limit_and_return,
 };
 use super::fracture::{DAMAGE_FIELD, FractureError, FractureState};
-use super::gravity::GravityModel;
+use super::gravity::{GRAVITY_FIELDS, GravityModel};
 use super::material_table::{SolidMaterial, SphMaterial};
 use super::neighbours::NeighbourError;
 use super::particles::{DISTENSION_FIELD, Particles};
@@ -479,10 +479,48 @@ impl Simulation {
     }
 
     /// Re-evaluates the derivatives at the current state: call it after changing the run's
-    /// configuration (gravity, damping, materials) or removing particles between steps.
+    /// configuration (gravity, damping, materials) or removing particles between steps. A
+    /// cached gravity field is recomputed too.
     pub fn refresh(&mut self) -> Result<(), SolverError> {
+        if self.gravity_cache_steps().is_some() {
+            self.update_gravity_cache();
+        }
         self.derivatives = self.evaluate_at_current()?;
         Ok(())
+    }
+
+    /// The refresh interval of a cached self-gravity field (`None`: evaluated every time).
+    fn gravity_cache_steps(&self) -> Option<u64> {
+        match &self.gravity {
+            GravityModel::SelfGravity(s) if s.update_every_steps > 1 => Some(s.update_every_steps),
+            _ => None,
+        }
+    }
+
+    /// The cached gravity field ([`GRAVITY_FIELDS`]) when the run caches it.
+    fn cached_gravity(&self) -> Option<Vec<[f64; 3]>> {
+        self.gravity_cache_steps()?;
+        let p = &self.particles;
+        let cols: Vec<&[f64]> = GRAVITY_FIELDS
+            .iter()
+            .map(|n| p.field(n))
+            .collect::<Option<_>>()?;
+        Some(
+            (0..p.len())
+                .map(|i| [cols[0][i], cols[1][i], cols[2][i]])
+                .collect(),
+        )
+    }
+
+    /// Recomputes the cached gravity field at the current positions.
+    fn update_gravity_cache(&mut self) {
+        let p = &self.particles;
+        let removed = p.removed_mask();
+        let g = self.gravity.field(&p.position_m, &p.mass_kg, &removed);
+        for (k, name) in GRAVITY_FIELDS.iter().enumerate() {
+            let v: Vec<f64> = g.acceleration_ms2.iter().map(|a| a[k]).collect();
+            *self.particles.field_mut(name) = v;
+        }
     }
 
     /// The right-hand side at `view` with trial deviatoric stresses `stress` (when any material has
@@ -501,8 +539,15 @@ impl Simulation {
             self.evaluate_sph(view, stress, self.distension(), self.damage())?
         };
         if !self.gravity.is_none() {
-            let g = self.gravity.field(view.position_m, view.mass_kg, &removed);
-            for (a, ga) in d.acceleration_ms2.iter_mut().zip(&g.acceleration_ms2) {
+            let g = match self.cached_gravity() {
+                Some(g) => g,
+                None => {
+                    self.gravity
+                        .field(view.position_m, view.mass_kg, &removed)
+                        .acceleration_ms2
+                }
+            };
+            for (a, ga) in d.acceleration_ms2.iter_mut().zip(&g) {
                 for k in 0..3 {
                     a[k] += ga[k];
                 }
@@ -756,6 +801,14 @@ impl Simulation {
     /// Advances by one step of at most `ceiling_s` (e.g. the time to the next output); returns
     /// the step taken. Fails on a collapsing step, a neighbour overflow or a non-finite state.
     pub fn advance(&mut self, ceiling_s: f64) -> Result<TimeStepLimit, SolverError> {
+        // A cached gravity field is renewed on a fixed step schedule (so a resumed run, whose
+        // checkpoint carries the cache, renews it at the same steps); the derivatives of the
+        // current state keep the field they were evaluated with.
+        if let Some(k) = self.gravity_cache_steps()
+            && (self.step.is_multiple_of(k) || self.cached_gravity().is_none())
+        {
+            self.update_gravity_cache();
+        }
         let mut limit = self.time_step();
         if limit.dt_s < self.config.time_step.dt_min_s {
             return Err(SolverError::TimeStepCollapse {

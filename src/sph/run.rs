@@ -428,7 +428,7 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
         if at_output {
             stopped_on_plateau = phases.at_output(&sim)?;
             let last = stopped_on_plateau || sim.time_s >= end;
-            if next_output % scenario.output.snapshot_every_outputs == 0 || last {
+            if next_output.is_multiple_of(scenario.output.snapshot_every_outputs) || last {
                 out.snapshot(&sim, next_output)?;
                 snapshots_written += 1;
             }

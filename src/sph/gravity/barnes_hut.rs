@@ -421,6 +421,7 @@ mod tests {
             opening_angle: 0.5,
             softening_m: 1.0,
             g: G,
+            ..Default::default()
         };
         let (a_ref, p_ref) = accelerations_direct(&pos, &mass, &s);
         let tree = Octree::build(&pos, &mass);
@@ -505,6 +506,7 @@ mod tests {
             opening_angle: 0.5,
             softening_m: dx,
             g: G,
+            ..Default::default()
         };
         let tree = Octree::build(&pos, &mass);
         // Interior targets away from lattice sites (random points with r < 0.8R).
@@ -550,6 +552,7 @@ mod tests {
             opening_angle: 0.5,
             softening_m: dx,
             g: G,
+            ..Default::default()
         };
         let tree = Octree::build(&pos, &mass);
         let (i0, ai) = ferrers(ax);

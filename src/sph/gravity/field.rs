@@ -204,6 +204,7 @@ mod tests {
             opening_angle: 0.3,
             softening_m: 0.0,
             g: 1.0,
+            ..Default::default()
         };
         let f = GravityModel::SelfGravity(s).field(&x, &m, &removed);
         let mut total = [0.0; 3];

@@ -32,7 +32,16 @@ pub struct GravitySettings {
     pub softening_m: f64,
     /// Gravitational constant used (m³ kg⁻¹ s⁻²); default [`G_SI`].
     pub g: f64,
+    /// In a run: recompute the tree field every this many steps and keep it (as the model
+    /// fields [`GRAVITY_FIELDS`], so checkpoints carry it) in between. 1 (the default)
+    /// evaluates it at every right-hand side. Worth it where the field changes slowly on the
+    /// step's scale, as in the late stage of an impact on a small body.
+    pub update_every_steps: u64,
 }
+
+/// Model-field names of the cached self-gravity acceleration (m/s²) when
+/// `update_every_steps` > 1.
+pub const GRAVITY_FIELDS: [&str; 3] = ["gravity_ax", "gravity_ay", "gravity_az"];
 
 impl Default for GravitySettings {
     fn default() -> Self {
@@ -40,6 +49,7 @@ impl Default for GravitySettings {
             opening_angle: 0.5,
             softening_m: 0.0,
             g: G_SI,
+            update_every_steps: 1,
         }
     }
 }
