@@ -119,6 +119,10 @@ fn tiny_dart_run_conserves_momentum_and_resumes_bit_for_bit() {
     );
     let imp2 = impact_table(&resumed);
     for k in ["beta_a", "beta_b", "ejecta_mass_kg", "cone_angle_deg"] {
-        assert_eq!(imp.get(k), imp2.get(k), "{k}");
+        assert_eq!(
+            format!("{:?}", imp.get(k)),
+            format!("{:?}", imp2.get(k)),
+            "{k}"
+        );
     }
 }

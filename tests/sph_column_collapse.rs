@@ -340,7 +340,7 @@ mod figure {
                 .margin(10)
                 .x_label_area_size(36)
                 .y_label_area_size(44)
-                .build_cartesian_2d(0.0..3.0, 0.0..3.6)
+                .build_cartesian_2d(0.0..3.0, 0.0..4.2)
                 .map_err(|e| e.to_string())?;
             chart
                 .configure_mesh()

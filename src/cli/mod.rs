@@ -32,7 +32,7 @@ pub enum Command {
     Predict(predict::PredictArgs),
     /// Sample the posterior of the target properties given observations and a surrogate.
     Invert(invert::InvertArgs),
-    /// Draw figures from posterior samples.
+    /// Draw figures: corner plots of posteriors, and slices and cone angles of impact runs.
     Plot(plot::PlotArgs),
     /// Impact diagnostics (β, ejected mass, cone angle, shape) of one particle snapshot.
     Analyze(analyze::AnalyzeArgs),

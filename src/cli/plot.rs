@@ -8,6 +8,9 @@ use inference::plot::corner::{CornerOptions, Series, corner_plot};
 
 use crate::invert::obsfile::ObsFile;
 use crate::plot::cone::{ConeSeries, NAMED_QUANTITIES, cone_figure, observed_cones};
+use crate::plot::runs::{
+    ChengBand, RunTable, RunsColumns, RunsFigure, describe_skipped, runs_figure, select_points,
+};
 use crate::plot::slice::{
     ImpactMarker, SliceInput, SnapshotChoice, choose_snapshot, read_particles, slice_figure,
 };
@@ -31,6 +34,42 @@ pub enum Figure {
     /// Ejecta-cone opening angle per speed band at the last output, with the observed ranges, and
     /// the named bands against time (cf. Raducan et al. 2024, Fig. 3).
     Cone(ConeArgs),
+    /// Scatter of two columns of a campaign's training table (rows with status ok), with optional
+    /// error bars, colour by a third column and the β(ρB) band implied by the observed Δv_T
+    /// (cf. Raducan et al. 2024, Fig. 1).
+    Runs(RunsArgs),
+}
+
+/// Arguments of `ejecta plot runs`.
+#[derive(Debug, Args)]
+pub struct RunsArgs {
+    /// Training table (CSV with a header; `#` lines are comments), e.g. from `ejecta campaign collect`.
+    pub table: PathBuf,
+    /// Column on the horizontal axis.
+    #[arg(long)]
+    pub x: String,
+    /// Column on the vertical axis.
+    #[arg(long)]
+    pub y: String,
+    /// Column of vertical error-bar half-lengths (e.g. `beta_sd`).
+    #[arg(long, value_name = "COL")]
+    pub yerr: Option<String>,
+    /// Column that colours the points (with a colour bar).
+    #[arg(long, value_name = "COL")]
+    pub color: Option<String>,
+    /// Log-scaled horizontal axis (rows with x ≤ 0 are skipped).
+    #[arg(long)]
+    pub log_x: bool,
+    /// Draw β(ρB) implied by the observed Δv_T ± 1σ and ± 2σ through the momentum balance of
+    /// Cheng et al. 2023 (needs `--x bulk_density_kgm3 --y beta`).
+    #[arg(long)]
+    pub cheng_band: bool,
+    /// Observation file with the `[impact]` constants, the Δv_T observation and the volume prior.
+    #[arg(long, value_name = "OBS.toml", default_value = "data/dart.toml")]
+    pub obs: PathBuf,
+    /// Output PNG [default: TABLE's folder, `runs_<Y>_vs_<X>.png`].
+    #[arg(long, value_name = "F.png")]
+    pub out: Option<PathBuf>,
 }
 
 /// Arguments of `ejecta plot slice`.
@@ -103,6 +142,7 @@ pub fn run(args: &PlotArgs) -> Result<()> {
         Figure::Corner(c) => corner(c),
         Figure::Slice(a) => slice(a),
         Figure::Cone(a) => cone(a),
+        Figure::Runs(a) => runs(a),
     }
 }
 
@@ -324,6 +364,72 @@ fn cone(args: &ConeArgs) -> Result<()> {
     let title = format!("{}: ejecta cone", args.run_dir.display());
     cone_figure(&out, &title, &series, &observed, escape_speed_ms)?;
     eprintln!("wrote {}", out.display());
+    Ok(())
+}
+
+fn runs(args: &RunsArgs) -> Result<()> {
+    if !args.table.is_file() {
+        bail!("training table {} not found", args.table.display());
+    }
+    let out = args.out.clone().unwrap_or_else(|| {
+        args.table
+            .with_file_name(format!("runs_{}_vs_{}.png", args.y, args.x))
+    });
+    let mut inputs: Vec<&Path> = vec![&args.table];
+    if args.cheng_band {
+        inputs.push(&args.obs);
+    }
+    crate::provenance::ensure_distinct(&out, &inputs)?;
+    let band = if args.cheng_band {
+        if args.x != "bulk_density_kgm3" || args.y != "beta" {
+            bail!(
+                "--cheng-band draws β against bulk density: it needs --x bulk_density_kgm3 --y beta \
+                 (got --x {} --y {})",
+                args.x,
+                args.y
+            );
+        }
+        Some(ChengBand::from_obs(&ObsFile::load(&args.obs)?)?)
+    } else {
+        None
+    };
+    let table = RunTable::read(&args.table)?;
+    let columns = RunsColumns {
+        x: &args.x,
+        y: &args.y,
+        yerr: args.yerr.as_deref(),
+        color: args.color.as_deref(),
+    };
+    let points = select_points(&table, &columns, args.log_x)?;
+    if !points.skipped.is_empty() {
+        eprintln!(
+            "note: {}: skipped {}",
+            args.table.display(),
+            describe_skipped(&points.skipped)
+        );
+    }
+    let name = args.table.file_name().map_or_else(
+        || args.table.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    );
+    let title = format!(
+        "{name}: {} vs {} ({} of {} runs)",
+        args.y,
+        args.x,
+        points.x.len(),
+        table.rows.len()
+    );
+    runs_figure(
+        &out,
+        &RunsFigure {
+            title: &title,
+            columns,
+            points: &points,
+            log_x: args.log_x,
+            band: band.as_ref(),
+        },
+    )?;
+    eprintln!("wrote {} ({} points)", out.display(), points.x.len());
     Ok(())
 }
 

@@ -175,7 +175,12 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         args.seed
     );
     for (fit, l) in report.outputs.iter().zip(&loo.outputs) {
-        println!("\n[{}]", fit.name);
+        println!(
+            "\n[{}] {} of {} training points",
+            fit.name,
+            fit.n_train,
+            model.n_train()
+        );
         let ls: Vec<String> = args
             .inputs
             .iter()
@@ -207,7 +212,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     Ok(())
 }
 
-/// Prints failed and merged runs, so nothing leaves the fit silently.
+/// Prints failed runs, missing outputs and merged runs, so nothing leaves the fit silently.
 fn report_table(table: &TrainingTable) {
     let failed = table.failed_runs();
     println!(
@@ -218,6 +223,23 @@ fn report_table(table: &TrainingTable) {
     );
     for f in failed {
         println!("  excluded run {} (row {}): {}", f.id, f.row, f.reason);
+    }
+    for miss in table.missing_outputs() {
+        if miss.ids.is_empty() {
+            continue;
+        }
+        let runs: Vec<String> = miss
+            .ids
+            .iter()
+            .zip(&miss.rows)
+            .map(|(id, row)| format!("{id} (row {row})"))
+            .collect();
+        println!(
+            "  output {} missing (empty/NaN) in {} run(s), excluded from its fit only: {}",
+            miss.output,
+            miss.ids.len(),
+            runs.join(", ")
+        );
     }
     for m in table.merged_duplicates() {
         println!(

@@ -35,21 +35,11 @@ pub struct ImpactSpec {
 
 /// Stores the current positions as the pre-impact positions ([`INITIAL_POSITION_FIELDS`]).
 pub fn record_initial_positions(p: &mut crate::sph::particles::Particles) {
-    for (k, name) in INITIAL_POSITION_FIELDS.iter().enumerate() {
-        let x: Vec<f64> = p.position_m.iter().map(|x| x[k]).collect();
-        *p.field_mut(name) = x;
-    }
+    let x = p.position_m.clone();
+    p.set_vector_field(&INITIAL_POSITION_FIELDS, &x);
 }
 
 /// The pre-impact positions, if recorded.
 pub fn initial_positions(p: &crate::sph::particles::Particles) -> Option<Vec<[f64; 3]>> {
-    let cols: Vec<&[f64]> = INITIAL_POSITION_FIELDS
-        .iter()
-        .map(|n| p.field(n))
-        .collect::<Option<_>>()?;
-    Some(
-        (0..p.len())
-            .map(|i| [cols[0][i], cols[1][i], cols[2][i]])
-            .collect(),
-    )
+    p.vector_field(&INITIAL_POSITION_FIELDS)
 }

@@ -110,12 +110,13 @@ pub struct ImpactSummary {
     pub beta_b: f64,
     /// Mass faster than the local escape speed (kg).
     pub ejecta_mass_kg: f64,
-    /// Cone opening angle, escape speed to 1 m/s (degrees); absent when the band is empty.
-    pub cone_angle_deg: Option<f64>,
-    /// Cone opening angle, 0.1–1 m/s (degrees).
-    pub cone_angle_0p1_1mps_deg: Option<f64>,
-    /// Cone opening angle, 1–10 m/s (degrees).
-    pub cone_angle_1_10mps_deg: Option<f64>,
+    /// Cone opening angle, escape speed to 1 m/s (degrees); NaN when the band holds no
+    /// escaping material (training tables then treat the run as missing that output).
+    pub cone_angle_deg: f64,
+    /// Cone opening angle, 0.1–1 m/s (degrees); NaN when empty.
+    pub cone_angle_0p1_1mps_deg: f64,
+    /// Cone opening angle, 1–10 m/s (degrees); NaN when empty.
+    pub cone_angle_1_10mps_deg: f64,
     /// Bound mass moved more than one initial spacing relative to the bound body's centre of
     /// mass (kg).
     pub displaced_mass_kg: f64,
@@ -456,7 +457,7 @@ impl ImpactRecorder {
             None
         };
         let (reached, db, dm) = self.plateau();
-        let cone = |k: usize| last.cones_deg.get(k).copied().filter(|v| v.is_finite());
+        let cone = |k: usize| last.cones_deg.get(k).copied().unwrap_or(f64::NAN);
         Some(ImpactSummary {
             beta: 0.5 * (last.beta_a + last.beta_b),
             beta_sd: (last.beta_a - last.beta_b).abs(),

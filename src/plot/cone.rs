@@ -357,7 +357,7 @@ fn draw_bands(
         .caption(
             format!(
                 "Opening angle per ejecta-speed band, t = {} s",
-                short(t_last)
+                super::tick_label(t_last, 3, 1e-3, 1e5)
             ),
             ("sans-serif", 16),
         )
@@ -371,7 +371,7 @@ fn draw_bands(
         .max_light_lines(0)
         .x_desc("ejecta speed |v − v_cm| (m/s), log axis; bar = band")
         .y_desc("cone opening angle (°)")
-        .x_label_formatter(&|v| short(*v))
+        .x_label_formatter(&|v| super::tick_label(*v, 3, 1e-3, 1e5))
         .y_label_formatter(&|v| format!("{v:.0}"))
         .draw()
         .map_err(plot_err)?;
@@ -388,9 +388,9 @@ fn draw_bands(
                 "{} ({}): {}° [{}, {}]",
                 o.name,
                 o.band.describe(),
-                short(o.value_deg),
-                short(o.range_deg.0),
-                short(o.range_deg.1)
+                super::tick_label(o.value_deg, 3, 1e-3, 1e5),
+                super::tick_label(o.range_deg.0, 3, 1e-3, 1e5),
+                super::tick_label(o.range_deg.1, 3, 1e-3, 1e5)
             ))
             .legend(move |(x, y)| {
                 Rectangle::new([(x, y - 5), (x + 14, y + 5)], c.mix(0.4).filled())
@@ -410,7 +410,7 @@ fn draw_bands(
                 "note: band {} ({}) is empty at t = {} s (NaN); not plotted",
                 b.describe(),
                 b.label,
-                short(t_last)
+                super::tick_label(t_last, 3, 1e-3, 1e5)
             );
             continue;
         }
@@ -495,7 +495,7 @@ fn draw_history(area: &DrawingArea<BitMapBackend, Shift>, series: &ConeSeries) -
         .max_light_lines(0)
         .x_desc("time (s)")
         .y_desc("cone opening angle (°)")
-        .x_label_formatter(&|v| short(*v))
+        .x_label_formatter(&|v| super::tick_label(*v, 3, 1e-3, 1e5))
         .y_label_formatter(&|v| format!("{v:.0}"))
         .draw()
         .map_err(plot_err)?;
@@ -556,19 +556,6 @@ fn draw_history(area: &DrawingArea<BitMapBackend, Shift>, series: &ConeSeries) -
             .map_err(plot_err)?;
     }
     Ok(())
-}
-
-/// Tick labels with a few significant digits.
-fn short(v: f64) -> String {
-    let a = v.abs();
-    if a != 0.0 && !(1e-3..1e5).contains(&a) {
-        format!("{v:.1e}")
-    } else {
-        format!("{v:.3}")
-            .trim_end_matches('0')
-            .trim_end_matches('.')
-            .to_string()
-    }
 }
 
 #[cfg(test)]

@@ -84,15 +84,15 @@ fn draw_panel(area: &DrawingArea<BitMapBackend, Shift>, p: &LooPanel) -> Result<
     let caption = format!(
         "{}   RMSE {}, Q² {:.3}, 95 % cov. {:.2}",
         p.name,
-        short(p.rmse),
+        super::tick_label(p.rmse, 3, 1e-2, 1e4),
         p.q2,
         p.coverage95
     );
     let label = |v: &f64| {
         if log {
-            short(10f64.powf(*v))
+            super::tick_label(10f64.powf(*v), 3, 1e-2, 1e4)
         } else {
-            short(*v)
+            super::tick_label(*v, 3, 1e-2, 1e4)
         }
     };
     let scale = if log { " [log axis]" } else { "" };
@@ -133,17 +133,4 @@ fn finite_range<'a>(v: impl Iterator<Item = &'a f64>) -> (f64, f64) {
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
             (a.min(x), b.max(x))
         })
-}
-
-/// Tick labels with a few significant digits, switching to exponent form for large or small values.
-fn short(v: f64) -> String {
-    let a = v.abs();
-    if a != 0.0 && !(1e-2..1e4).contains(&a) {
-        format!("{v:.1e}")
-    } else {
-        format!("{v:.3}")
-            .trim_end_matches('0')
-            .trim_end_matches('.')
-            .to_string()
-    }
 }

@@ -3,6 +3,7 @@
 
 pub mod cone;
 pub mod loo;
+pub mod runs;
 pub mod slice;
 
 use std::path::{Path, PathBuf};
@@ -28,4 +29,18 @@ pub(crate) fn commit_png(tmp: &Path, path: &Path, drawn: anyhow::Result<()>) -> 
         let _ = std::fs::remove_file(tmp);
     }
     result
+}
+
+/// Tick or legend label of `v` with `decimals` decimals and trailing zeros trimmed, or in exponent
+/// form when |v| lies outside [`small`, `large`).
+pub(crate) fn tick_label(v: f64, decimals: usize, small: f64, large: f64) -> String {
+    let a = v.abs();
+    if a != 0.0 && !(small..large).contains(&a) {
+        format!("{v:.1e}")
+    } else {
+        format!("{v:.decimals$}")
+            .trim_end_matches('0')
+            .trim_end_matches('.')
+            .to_string()
+    }
 }

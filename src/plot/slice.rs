@@ -400,7 +400,7 @@ fn draw_panel(
         "{}: |{}| ≤ {} m, {} particles",
         plane.name,
         AXIS_NAMES[plane.normal],
-        short(w),
+        super::tick_label(w, 2, 1e-2, 1e5),
         stats.drawn[k]
     );
     let area = area
@@ -428,8 +428,8 @@ fn draw_panel(
         .max_light_lines(0)
         .x_desc(format!("{} (m)", AXIS_NAMES[plane.axes[0]]))
         .y_desc(format!("{} (m)", AXIS_NAMES[plane.axes[1]]))
-        .x_label_formatter(&|v| short(*v))
-        .y_label_formatter(&|v| short(*v))
+        .x_label_formatter(&|v| super::tick_label(*v, 2, 1e-2, 1e5))
+        .y_label_formatter(&|v| super::tick_label(*v, 2, 1e-2, 1e5))
         .draw()
         .map_err(plot_err)?;
     let spacing_m = p.mean_spacing_m.unwrap_or(w);
@@ -567,19 +567,6 @@ pub fn convex_hull(points: &[(f64, f64)]) -> Vec<(f64, f64)> {
         hull.pop();
     }
     hull
-}
-
-/// Tick labels with a few significant digits.
-fn short(v: f64) -> String {
-    let a = v.abs();
-    if a != 0.0 && !(1e-2..1e5).contains(&a) {
-        format!("{v:.1e}")
-    } else {
-        format!("{v:.2}")
-            .trim_end_matches('0')
-            .trim_end_matches('.')
-            .to_string()
-    }
 }
 
 #[cfg(test)]

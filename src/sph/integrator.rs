@@ -500,16 +500,7 @@ impl Simulation {
     /// The cached gravity field ([`GRAVITY_FIELDS`]) when the run caches it.
     fn cached_gravity(&self) -> Option<Vec<[f64; 3]>> {
         self.gravity_cache_steps()?;
-        let p = &self.particles;
-        let cols: Vec<&[f64]> = GRAVITY_FIELDS
-            .iter()
-            .map(|n| p.field(n))
-            .collect::<Option<_>>()?;
-        Some(
-            (0..p.len())
-                .map(|i| [cols[0][i], cols[1][i], cols[2][i]])
-                .collect(),
-        )
+        self.particles.vector_field(&GRAVITY_FIELDS)
     }
 
     /// Recomputes the cached gravity field at the current positions.
@@ -517,10 +508,8 @@ impl Simulation {
         let p = &self.particles;
         let removed = p.removed_mask();
         let g = self.gravity.field(&p.position_m, &p.mass_kg, &removed);
-        for (k, name) in GRAVITY_FIELDS.iter().enumerate() {
-            let v: Vec<f64> = g.acceleration_ms2.iter().map(|a| a[k]).collect();
-            *self.particles.field_mut(name) = v;
-        }
+        self.particles
+            .set_vector_field(&GRAVITY_FIELDS, &g.acceleration_ms2);
     }
 
     /// The right-hand side at `view` with trial deviatoric stresses `stress` (when any material has

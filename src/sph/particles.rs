@@ -171,6 +171,22 @@ impl Particles {
         }
     }
 
+    /// A 3-vector per particle from the model fields `names` (x, y, z components), if all three
+    /// are registered.
+    pub fn vector_field(&self, names: &[&str; 3]) -> Option<Vec<[f64; 3]>> {
+        let [x, y, z] = names.map(|n| self.field(n));
+        let (x, y, z) = (x?, y?, z?);
+        Some((0..self.len()).map(|i| [x[i], y[i], z[i]]).collect())
+    }
+
+    /// Stores one 3-vector per particle in the model fields `names`, registering them if needed.
+    pub fn set_vector_field(&mut self, names: &[&str; 3], values: &[[f64; 3]]) {
+        for (k, name) in names.iter().enumerate() {
+            let v: Vec<f64> = values.iter().map(|a| a[k]).collect();
+            *self.field_mut(name) = v;
+        }
+    }
+
     /// Per-particle removal flags from [`REMOVED_FIELD`] (empty when the field is absent).
     pub fn removed_mask(&self) -> Vec<bool> {
         self.field(REMOVED_FIELD)

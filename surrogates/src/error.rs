@@ -106,6 +106,24 @@ pub enum SurrogateError {
         failed: usize,
     },
 
+    /// Not enough usable runs have a value of one output.
+    #[error(
+        "output column '{column}' has only {usable} usable runs ({missing} runs lack it), \
+         but at least {required} are needed ({n_inputs} inputs + 2)"
+    )]
+    TooFewOutputRows {
+        /// Output column.
+        column: String,
+        /// Training points with a value of this output.
+        usable: usize,
+        /// Required points.
+        required: usize,
+        /// Number of inputs.
+        n_inputs: usize,
+        /// Runs whose cell of this output is empty or NaN.
+        missing: usize,
+    },
+
     /// An input cell of a usable run is empty, NaN or infinite.
     #[error(
         "data row {row} (run '{id}'), input column '{column}': value '{value}' is missing or not finite"
@@ -238,7 +256,7 @@ pub enum SurrogateError {
 
     /// The model file has a format version this build does not read.
     #[error(
-        "model file {path}: unsupported format version {found} (this build reads version {supported}); \
+        "model file {path}: unsupported format version {found} (this build reads versions 1 to {supported}); \
          retrain the surrogate or use a matching tool version"
     )]
     UnsupportedVersion {
@@ -246,7 +264,7 @@ pub enum SurrogateError {
         path: PathBuf,
         /// Version found.
         found: String,
-        /// Version supported.
+        /// Newest version supported (versions 1 to it are read).
         supported: u32,
     },
 

@@ -51,10 +51,10 @@ pub use error::SurrogateError;
 pub use gp::Hyperparameters;
 pub use kernel::{KernelKind, MeanKind};
 pub use loo::{LooReport, OutputLoo};
-pub use model_file::{FORMAT_VERSION, ModelFile, Provenance, sha256_file};
+pub use model_file::{FORMAT_VERSION, ModelFile, OLDEST_READABLE_VERSION, Provenance, sha256_file};
 pub use surrogate::{
     FitReport, OutputFitReport, PredictScratch, Prediction, PredictionGradient, Surrogate,
     TrainOptions,
 };
-pub use table::{FailedRun, MergedDuplicate, TableSpec, TrainingTable};
+pub use table::{FailedRun, MergedDuplicate, MissingOutput, TableSpec, TrainingTable};
 pub use transform::{InputTransform, OutputTransform};

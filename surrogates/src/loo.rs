@@ -13,6 +13,8 @@
 //! handled consistently. `σ_i²` is the variance of the *observation* (latent + that run's noise),
 //! which is what the held-out value should be compared with.
 //!
+//! Each output's LOO runs over its own training points ([`Surrogate::output_points`]).
+//!
 //! Reported per output:
 //! * `mean`, `sd`: back-transformed LOO predictive moments in original units
 //!   (lognormal formulas of [`crate::transform`]);
@@ -33,7 +35,7 @@ use crate::surrogate::Surrogate;
 pub struct OutputLoo {
     /// Output name.
     pub name: String,
-    /// Training ids.
+    /// Ids of this output's training points.
     pub ids: Vec<String>,
     /// Observed values, original units.
     pub actual: Vec<f64>,
@@ -114,7 +116,7 @@ pub(crate) fn loo(s: &Surrogate) -> LooReport {
         let cov = |k: f64| standardised.iter().filter(|r| r.abs() <= k).count() as f64 / n as f64;
         outputs.push(OutputLoo {
             name: s.output_names()[o].clone(),
-            ids: s.training_ids().to_vec(),
+            ids: s.output_training_ids(o),
             actual,
             coverage68: cov(1.0),
             coverage95: cov(Z95),

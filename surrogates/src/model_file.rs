@@ -3,8 +3,17 @@
 //! Contents: format name and version, kernel and mean, inputs (name, unit, transform, unit-cube
 //! bounds in transformed space, training range in original units), outputs (name, unit,
 //! transform, standardisation, hyperparameters, jitter, and for information the log marginal
-//! likelihood and the GLS mean coefficients), the training data (ids, inputs, outputs, known sds,
-//! failed runs and merged duplicates) and the caller's [`Provenance`].
+//! likelihood and the GLS mean coefficients), the training data (ids, inputs, per output its
+//! training points, values and known sds, failed runs, missing outputs and merged duplicates) and
+//! the caller's [`Provenance`].
+//!
+//! # Versions
+//! * 2 (written): each output has its own training points, `training.output_points[o]` (indices
+//!   into the shared `training.x`); `training.y[o]` and `training.y_sd[o]` hold that output's
+//!   values at those points only. `training.missing_outputs` lists the runs lacking each output.
+//! * 1 (read): every output used every point. A version-1 file is read as version 2 with all
+//!   points for every output and no missing outputs, so it loads and predicts as before (and is
+//!   saved as version 2).
 //!
 //! Loading rebuilds the derived quantities (Cholesky factor, α, β̂) from the stored data,
 //! hyperparameters and jitter with [`crate::gp::GpModel::assemble`], the same function that built
@@ -24,13 +33,15 @@ use sha2::{Digest, Sha256};
 use crate::error::SurrogateError;
 use crate::gp::Hyperparameters;
 use crate::kernel::{KernelKind, MeanKind};
-use crate::table::{FailedRun, MergedDuplicate};
+use crate::table::{FailedRun, MergedDuplicate, MissingOutput};
 use crate::transform::{InputTransform, OutputTransform};
 
 /// Value of the `format` field.
 pub const FORMAT_NAME: &str = "surrogates-gp";
-/// Current (and only readable) format version.
-pub const FORMAT_VERSION: u32 = 1;
+/// Format version written by this build.
+pub const FORMAT_VERSION: u32 = 2;
+/// Oldest format version this build reads (see the module docs for the upgrade).
+pub const OLDEST_READABLE_VERSION: u32 = 1;
 
 /// Where a model came from; supplied by the caller and stored verbatim (except `seed`, which
 /// [`crate::Surrogate::train`] sets to the training seed).
@@ -95,16 +106,23 @@ pub struct OutputRecord {
 /// Training data (after excluding failed runs and merging duplicates).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TrainingRecord {
-    /// Run ids.
+    /// Run ids, one per point.
     pub ids: Vec<String>,
-    /// Inputs, one row per point, original units.
+    /// Inputs, one row per point, original units (the union over outputs).
     pub x: Vec<Vec<f64>>,
-    /// Outputs: one vector per output, original units.
+    /// Per output, its training points: increasing indices into `x` (absent in version 1,
+    /// where every output used every point).
+    #[serde(default)]
+    pub output_points: Vec<Vec<usize>>,
+    /// Outputs: one vector per output, its values at `output_points[o]`, original units.
     pub y: Vec<Vec<f64>>,
-    /// Known sds per output (original units), if any.
+    /// Known sds per output at `output_points[o]` (original units), if any.
     pub y_sd: Vec<Option<Vec<f64>>>,
-    /// Runs excluded from the fit.
+    /// Runs excluded from the fit of every output.
     pub failed_runs: Vec<FailedRun>,
+    /// Per output, the runs lacking it (absent in version 1).
+    #[serde(default)]
+    pub missing_outputs: Vec<MissingOutput>,
     /// Duplicate groups merged.
     pub merged_duplicates: Vec<MergedDuplicate>,
 }
@@ -163,8 +181,14 @@ impl ModelFile {
                 });
             }
         }
-        match &header.format_version {
-            Some(serde_json::Value::Number(v)) if v.as_u64() == Some(FORMAT_VERSION as u64) => {}
+        let version = match &header.format_version {
+            Some(serde_json::Value::Number(v))
+                if v.as_u64().is_some_and(|v| {
+                    (OLDEST_READABLE_VERSION as u64..=FORMAT_VERSION as u64).contains(&v)
+                }) =>
+            {
+                v.as_u64().unwrap_or_default()
+            }
             Some(v) => {
                 return Err(SurrogateError::UnsupportedVersion {
                     path: path.to_path_buf(),
@@ -178,11 +202,33 @@ impl ModelFile {
                     message: "no 'format_version' field".into(),
                 });
             }
+        };
+        let mut file: ModelFile =
+            serde_json::from_str(text).map_err(|e| SurrogateError::ModelFile {
+                path: path.to_path_buf(),
+                message: format!("invalid model: {e}"),
+            })?;
+        if version == 1 {
+            let t = &mut file.training;
+            if !t.output_points.is_empty() || !t.missing_outputs.is_empty() {
+                return Err(SurrogateError::ModelFile {
+                    path: path.to_path_buf(),
+                    message: "version 1 file with version 2 fields (output_points)".into(),
+                });
+            }
+            t.output_points = vec![(0..t.x.len()).collect(); t.y.len()];
+            t.missing_outputs = file
+                .outputs
+                .iter()
+                .map(|r| MissingOutput {
+                    output: r.name.clone(),
+                    ids: Vec::new(),
+                    rows: Vec::new(),
+                })
+                .collect();
+            file.format_version = FORMAT_VERSION;
         }
-        serde_json::from_str(text).map_err(|e| SurrogateError::ModelFile {
-            path: path.to_path_buf(),
-            message: format!("invalid model: {e}"),
-        })
+        Ok(file)
     }
 
     /// Write atomically (temporary file + rename).

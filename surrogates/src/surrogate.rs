@@ -12,7 +12,7 @@ use crate::kernel::{KernelKind, MeanKind};
 use crate::model_file::{
     FORMAT_NAME, FORMAT_VERSION, InputRecord, ModelFile, OutputRecord, Provenance, TrainingRecord,
 };
-use crate::table::{FailedRun, MergedDuplicate, TrainingTable};
+use crate::table::{FailedRun, MergedDuplicate, MissingOutput, TrainingTable};
 use crate::transform::{
     InputScaler, InputTransform, OutputScaler, OutputTransform, normal_quantile,
 };
@@ -156,6 +156,8 @@ pub struct PredictionGradient {
 pub struct OutputFitReport {
     /// Output name.
     pub name: String,
+    /// Training points of this output (the points that have a value of it).
+    pub n_train: usize,
     /// Lengthscales in unit-cube units, one per input.
     pub lengthscales: Vec<f64>,
     /// Signal variance (standardised units).
@@ -193,10 +195,13 @@ pub struct OutputFitReport {
 pub struct FitReport {
     /// Per output.
     pub outputs: Vec<OutputFitReport>,
-    /// Training points used.
+    /// Training points used (the union over outputs; each output's own count is
+    /// [`OutputFitReport::n_train`]).
     pub n_train: usize,
-    /// Failed runs excluded.
+    /// Failed runs excluded from every output.
     pub failed_runs: Vec<FailedRun>,
+    /// Per output, the runs lacking it (excluded from that output only).
+    pub missing_outputs: Vec<MissingOutput>,
     /// Duplicates merged.
     pub merged_duplicates: Vec<MergedDuplicate>,
 }
@@ -235,10 +240,12 @@ fn gp_data(
     path: &Path,
 ) -> Result<GpData, SurrogateError> {
     let t = &file.training;
-    let n = t.x.len();
+    let points = &t.output_points[o];
+    let n = points.len();
     let d = inputs.len();
     let mut u = Vec::with_capacity(n * d);
-    for (i, row) in t.x.iter().enumerate() {
+    for &i in points {
+        let row = &t.x[i];
         for j in 0..d {
             let v = inputs[j].to_unit(row[j]).ok_or_else(|| {
                 bad_model(
@@ -254,7 +261,7 @@ fn gp_data(
     }
     let sc = outputs[o];
     let mut y = Vec::with_capacity(n);
-    for (i, &v) in t.y[o].iter().enumerate() {
+    for (&i, &v) in points.iter().zip(&t.y[o]) {
         y.push(sc.standardise(v).ok_or_else(|| {
             bad_model(
                 path,
@@ -283,10 +290,12 @@ fn gp_data(
 }
 
 impl Surrogate {
-    /// Train one GP per output. Checks the transform domains (typed errors naming row and
-    /// column), standardises, fits hyperparameters (multi-start L-BFGS, see [`crate::fit`]) in
-    /// parallel over outputs × starts, and builds the final model through the same path as
-    /// [`Surrogate::load`].
+    /// Train one GP per output, each on its own training points
+    /// ([`TrainingTable::output_points`]); the unit-cube scaling and the training range of the
+    /// inputs ([`Surrogate::input_bounds`]) come from all points (the union over outputs).
+    /// Checks the transform domains (typed errors naming row and column), standardises, fits
+    /// hyperparameters (multi-start L-BFGS, see [`crate::fit`]) in parallel over outputs ×
+    /// starts, and builds the final model through the same path as [`Surrogate::load`].
     pub fn train(
         table: &TrainingTable,
         opts: &TrainOptions,
@@ -315,7 +324,7 @@ impl Surrogate {
         let in_tf = |j: usize| opts.input_transforms.get(j).copied().unwrap_or_default();
         let out_tf = |o: usize| opts.output_transforms.get(o).copied().unwrap_or_default();
         let unit = |v: &[String], k: usize| v.get(k).cloned().unwrap_or_default();
-        let (x, y, y_sd) = table.parts();
+        let (x, points, y, y_sd) = table.parts();
         let first_row = |i: usize| table.source_rows()[i][0];
 
         let mut input_records = Vec::with_capacity(d);
@@ -362,9 +371,9 @@ impl Surrogate {
         let mut output_records = Vec::with_capacity(m);
         for o in 0..m {
             let tf = out_tf(o);
-            let mut z = Vec::with_capacity(n);
-            for i in 0..n {
-                let v = y[o][i];
+            let n_o = points[o].len();
+            let mut z = Vec::with_capacity(n_o);
+            for (&i, &v) in points[o].iter().zip(&y[o]) {
                 z.push(
                     tf.forward(v)
                         .ok_or_else(|| SurrogateError::OutputOutOfDomain {
@@ -377,12 +386,13 @@ impl Surrogate {
                         })?,
                 );
             }
-            let mean = z.iter().sum::<f64>() / n as f64;
-            let sd = (z.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n as f64 - 1.0)).sqrt();
+            let mean = z.iter().sum::<f64>() / n_o as f64;
+            let sd =
+                (z.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n_o as f64 - 1.0)).sqrt();
             if !(sd > 0.0) || !sd.is_finite() {
                 return Err(SurrogateError::ConstantOutput {
                     column: out_names[o].clone(),
-                    n_used: n,
+                    n_used: n_o,
                 });
             }
             output_records.push(OutputRecord {
@@ -413,9 +423,11 @@ impl Surrogate {
             training: TrainingRecord {
                 ids: table.ids().to_vec(),
                 x: x.to_vec(),
+                output_points: points.to_vec(),
                 y: y.to_vec(),
                 y_sd: y_sd.to_vec(),
                 failed_runs: table.failed_runs().to_vec(),
+                missing_outputs: table.missing_outputs().to_vec(),
                 merged_duplicates: table.merged_duplicates().to_vec(),
             },
             provenance,
@@ -461,6 +473,7 @@ impl Surrogate {
             }
             reports.push(OutputFitReport {
                 name: out_names[o].clone(),
+                n_train: points[o].len(),
                 lengthscales: fit.hyper.lengthscales.clone(),
                 signal_variance: fit.hyper.signal_variance,
                 noise_variance: fit.hyper.noise_variance,
@@ -483,6 +496,7 @@ impl Surrogate {
             outputs: reports,
             n_train: n,
             failed_runs: table.failed_runs().to_vec(),
+            missing_outputs: table.missing_outputs().to_vec(),
             merged_duplicates: table.merged_duplicates().to_vec(),
         };
         Ok((surrogate, report))
@@ -498,7 +512,7 @@ impl Surrogate {
         if d == 0 || m == 0 {
             return Err(bad_model(path, "no inputs or no outputs"));
         }
-        if t.ids.len() != n || t.y.len() != m || t.y_sd.len() != m {
+        if t.ids.len() != n || t.y.len() != m || t.y_sd.len() != m || t.output_points.len() != m {
             return Err(bad_model(path, "training data sizes are inconsistent"));
         }
         if n < d + 2 {
@@ -517,14 +531,26 @@ impl Surrogate {
             ));
         }
         for o in 0..m {
-            if t.y[o].len() != n || t.y[o].iter().any(|v| !v.is_finite()) {
+            let pts = &t.output_points[o];
+            let n_o = pts.len();
+            if n_o < d + 2 || pts.windows(2).any(|w| w[0] >= w[1]) || pts.iter().any(|&i| i >= n) {
+                return Err(bad_model(
+                    path,
+                    format!(
+                        "training points of output {o} are invalid ({n_o} points, \
+                         need at least {} increasing indices below {n})",
+                        d + 2
+                    ),
+                ));
+            }
+            if t.y[o].len() != n_o || t.y[o].iter().any(|v| !v.is_finite()) {
                 return Err(bad_model(
                     path,
                     format!("training values of output {o} are invalid"),
                 ));
             }
             if let Some(sd) = &t.y_sd[o]
-                && (sd.len() != n || sd.iter().any(|v| !v.is_finite() || *v < 0.0))
+                && (sd.len() != n_o || sd.iter().any(|v| !v.is_finite() || *v < 0.0))
             {
                 return Err(bad_model(
                     path,
@@ -600,7 +626,8 @@ impl Surrogate {
     pub fn n_outputs(&self) -> usize {
         self.outputs.len()
     }
-    /// Training min/max per input, original units.
+    /// Training min/max per input, original units, over all training points (the union over
+    /// outputs).
     pub fn input_bounds(&self) -> Vec<(f64, f64)> {
         self.file
             .inputs
@@ -656,18 +683,39 @@ impl Surrogate {
     pub fn provenance(&self) -> &Provenance {
         &self.file.provenance
     }
-    /// Number of training points.
+    /// Number of training points (the union over outputs).
     pub fn n_train(&self) -> usize {
         self.file.training.x.len()
     }
-    /// Training ids.
+    /// Training ids (the union over outputs).
     pub fn training_ids(&self) -> &[String] {
         &self.file.training.ids
+    }
+    /// Training points of output `o`: indices into [`Surrogate::training_ids`] and the training
+    /// inputs.
+    pub fn output_points(&self, o: usize) -> &[usize] {
+        &self.file.training.output_points[o]
+    }
+    /// Ids of the training points of output `o`.
+    pub fn output_training_ids(&self, o: usize) -> Vec<String> {
+        let t = &self.file.training;
+        t.output_points[o]
+            .iter()
+            .map(|&i| t.ids[i].clone())
+            .collect()
     }
 
     /// A scratch for [`Surrogate::predict_into`].
     pub fn scratch(&self) -> PredictScratch {
-        let n = self.n_train();
+        // Sized for the output with the most points; the others use a prefix.
+        let n = self
+            .file
+            .training
+            .output_points
+            .iter()
+            .map(Vec::len)
+            .max()
+            .unwrap_or(0);
         let d = self.n_inputs();
         PredictScratch {
             u: vec![0.0; d],

@@ -8,14 +8,20 @@
 //!   the 1-based data row number. Ids must be unique.
 //! * Optional `status` column (case-insensitive name): a row whose status is not `ok`
 //!   (case-insensitive) is a **failed run**.
-//! * A usable row whose output cell is empty, `NaN` or infinite is also a failed run.
-//!   Failed runs are excluded from the fit and reported by [`TrainingTable::failed_runs`]
+//! * A usable row (status `ok`) whose output cell is empty or `NaN` is **missing that output
+//!   only**: the row is excluded from that output's GP and kept for the others (a speed band with
+//!   no escaping ejecta has no cone angle, but the run still measures β and the ejected mass).
+//!   Missing cells are reported per output by [`TrainingTable::missing_outputs`] (ids and rows).
+//!   Each output's training points are [`TrainingTable::output_points`].
+//! * A usable row with **all** outputs empty/`NaN`, or with any **infinite** output (`inf`,
+//!   `-inf`: a diverged run, not an absent quantity), is a failed run.
+//!   Failed runs are excluded from every output and reported by [`TrainingTable::failed_runs`]
 //!   (id, row and reason); they are never silently dropped. Their input cells are not parsed.
 //! * Optional `<output>_sd` column per output: the known standard deviation of that output for
 //!   that run (e.g. a resolution or stochastic error estimate), in the output's units. It becomes
 //!   heteroscedastic noise in the GP (see [`crate::transform::OutputTransform::sd_to_transformed`]
 //!   for the delta-method conversion to the transformed space). Cells must be finite and ≥ 0 on
-//!   usable rows.
+//!   usable rows, except where the output itself is missing (the sd cell is then ignored).
 //!
 //! # Duplicates
 //! Usable rows with **exactly** equal input values (all inputs) are **merged** into one training
@@ -30,12 +36,16 @@
 //! estimated from the scatter `s²` (sample variance, m − 1 denominator) of the duplicates. This is
 //! conservative when the known sd already explains the scatter. The merged point's id is the
 //! member ids joined with `+`; the merge is reported by [`TrainingTable::merged_duplicates`].
+//! Per output, only the members that have that output are averaged (`m` counts them; with one,
+//! its value and known sd are taken as they are); a merged point none of whose members has an
+//! output is missing it.
 //!
 //! # Checks (typed errors naming row and column)
 //! ragged or malformed CSV, non-numeric cells in used columns, unknown columns (the error lists
 //! the available ones), duplicate column names, empty/NaN/infinite inputs on usable rows,
-//! invalid sd cells, duplicate ids, constant input columns and fewer than `inputs + 2` usable
-//! rows. Transform-domain checks (log of a non-positive value) happen at training time, when the
+//! invalid sd cells, duplicate ids, constant input columns (over all usable points), fewer than
+//! `inputs + 2` usable points, and per output fewer than `inputs + 2` points or a constant
+//! value. Transform-domain checks (log of a non-positive value) happen at training time, when the
 //! transforms are known.
 
 use std::collections::HashMap;
@@ -77,6 +87,19 @@ pub struct MergedDuplicate {
     pub merged_id: String,
 }
 
+/// The runs that lack one output (empty or `NaN` cell on an otherwise usable row; failed runs are
+/// not listed). Listed per run: a merged duplicate point still has the output if any of its
+/// members has it.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct MissingOutput {
+    /// Output name.
+    pub output: String,
+    /// Ids of the runs missing it (file order).
+    pub ids: Vec<String>,
+    /// Their 1-based data rows.
+    pub rows: Vec<usize>,
+}
+
 /// Validated training data.
 #[derive(Clone, Debug)]
 pub struct TrainingTable {
@@ -85,9 +108,11 @@ pub struct TrainingTable {
     ids: Vec<String>,
     rows: Vec<Vec<usize>>,
     x: Vec<Vec<f64>>,
+    points: Vec<Vec<usize>>,
     y: Vec<Vec<f64>>,
     y_sd: Vec<Option<Vec<f64>>>,
     failed: Vec<FailedRun>,
+    missing: Vec<MissingOutput>,
     merged: Vec<MergedDuplicate>,
     n_rows_read: usize,
 }
@@ -198,28 +223,33 @@ impl TrainingTable {
                     continue;
                 }
             }
-            // Outputs first: a missing output makes a failed run, whatever the inputs hold.
+            // Outputs first: all missing or any infinite makes a failed run, whatever the inputs
+            // hold. A missing cell is NaN in `ys` until `finish` splits the outputs.
             let mut ys = Vec::with_capacity(out_cols.len());
             let mut fail_reason = None;
             for (o, &c) in out_cols.iter().enumerate() {
                 let cell = &rec[c];
                 if is_missing(cell) {
-                    fail_reason = Some(format!("output '{}' is missing or NaN", spec.outputs[o]));
-                    break;
+                    ys.push(f64::NAN);
+                    continue;
                 }
                 let v: f64 = cell.parse().map_err(|_| SurrogateError::NonNumeric {
                     row,
                     column: spec.outputs[o].clone(),
                     value: cell.to_string(),
                 })?;
-                if !v.is_finite() {
+                if v.is_infinite() {
                     fail_reason = Some(format!(
                         "output '{}' is not finite ('{cell}')",
                         spec.outputs[o]
                     ));
                     break;
                 }
+                // A signed NaN spelling (`-nan`) that `parse` accepts is missing too.
                 ys.push(v);
+            }
+            if fail_reason.is_none() && ys.iter().all(|v| v.is_nan()) {
+                fail_reason = Some(all_missing_reason(spec));
             }
             if let Some(reason) = fail_reason {
                 raw.failed.push(FailedRun { id, row, reason });
@@ -253,6 +283,10 @@ impl TrainingTable {
                     sds.push(None);
                     continue;
                 };
+                if ys[o].is_nan() {
+                    sds.push(None);
+                    continue;
+                }
                 let cell = &rec[c];
                 let column = format!("{}_sd", spec.outputs[o]);
                 let bad = || SurrogateError::InvalidSd {
@@ -289,7 +323,8 @@ impl TrainingTable {
     ///
     /// * `ids`: run ids (`None`: 1-based row numbers).
     /// * `x`: one row of input values per run.
-    /// * `y`: one row of output values per run (NaN marks a failed run).
+    /// * `y`: one row of output values per run. NaN marks a missing output (all NaN: a failed
+    ///   run); an infinite value makes a failed run.
     /// * `y_sd`: per output, optionally the known sd of every run.
     pub fn from_rows(
         spec: &TableSpec,
@@ -345,11 +380,19 @@ impl TrainingTable {
                     ),
                 });
             }
-            if let Some(o) = y[i].iter().position(|v| !v.is_finite()) {
+            if let Some(o) = y[i].iter().position(|v| v.is_infinite()) {
                 raw.failed.push(FailedRun {
                     id,
                     row,
-                    reason: format!("output '{}' is missing or not finite", spec.outputs[o]),
+                    reason: format!("output '{}' is not finite ({})", spec.outputs[o], y[i][o]),
+                });
+                continue;
+            }
+            if y[i].iter().all(|v| v.is_nan()) {
+                raw.failed.push(FailedRun {
+                    id,
+                    row,
+                    reason: all_missing_reason(spec),
                 });
                 continue;
             }
@@ -365,6 +408,8 @@ impl TrainingTable {
             for o in 0..m {
                 match &y_sd[o] {
                     None => sds.push(None),
+                    // The sd of a missing output is ignored, like the value.
+                    Some(_) if y[i][o].is_nan() => sds.push(None),
                     Some(v) => {
                         let s = *v.get(i).ok_or_else(|| {
                             SurrogateError::InvalidSpec(format!(
@@ -421,6 +466,7 @@ impl TrainingTable {
         let mut ids = Vec::with_capacity(groups.len());
         let mut rows = Vec::with_capacity(groups.len());
         let mut x = Vec::with_capacity(groups.len());
+        let mut points: Vec<Vec<usize>> = vec![Vec::with_capacity(groups.len()); m];
         let mut y: Vec<Vec<f64>> = vec![Vec::with_capacity(groups.len()); m];
         let any_merge = groups.iter().any(|g| g.len() > 1);
         let mut y_sd: Vec<Option<Vec<f64>>> = (0..m)
@@ -433,37 +479,48 @@ impl TrainingTable {
             })
             .collect();
         let mut merged = Vec::new();
-        for g in &groups {
+        for (p, g) in groups.iter().enumerate() {
             let first = g[0];
             x.push(raw.x[first].clone());
             rows.push(g.iter().map(|&i| raw.rows[i]).collect::<Vec<_>>());
-            if g.len() == 1 {
-                ids.push(raw.ids[first].clone());
-                for o in 0..m {
-                    y[o].push(raw.y[first][o]);
-                    if let Some(s) = y_sd[o].as_mut() {
-                        s.push(raw.sd[first][o].unwrap_or(0.0));
-                    }
+            for o in 0..m {
+                // Only the members that have output `o` enter its merged value.
+                let have: Vec<usize> = g
+                    .iter()
+                    .copied()
+                    .filter(|&i| !raw.y[i][o].is_nan())
+                    .collect();
+                if have.is_empty() {
+                    continue;
                 }
-            } else {
-                let mf = g.len() as f64;
-                let member_ids: Vec<String> = g.iter().map(|&i| raw.ids[i].clone()).collect();
-                let merged_id = member_ids.join("+");
-                for o in 0..m {
-                    let mean = g.iter().map(|&i| raw.y[i][o]).sum::<f64>() / mf;
-                    let scatter =
-                        g.iter().map(|&i| (raw.y[i][o] - mean).powi(2)).sum::<f64>() / (mf - 1.0);
-                    let known = g
+                points[o].push(p);
+                let sd_of = |i: usize| raw.sd[i][o].unwrap_or(0.0);
+                if have.len() == 1 {
+                    y[o].push(raw.y[have[0]][o]);
+                    if let Some(s) = y_sd[o].as_mut() {
+                        s.push(sd_of(have[0]));
+                    }
+                } else {
+                    let mf = have.len() as f64;
+                    let mean = have.iter().map(|&i| raw.y[i][o]).sum::<f64>() / mf;
+                    let scatter = have
                         .iter()
-                        .map(|&i| raw.sd[i][o].unwrap_or(0.0).powi(2))
+                        .map(|&i| (raw.y[i][o] - mean).powi(2))
                         .sum::<f64>()
-                        / (mf * mf);
+                        / (mf - 1.0);
+                    let known = have.iter().map(|&i| sd_of(i).powi(2)).sum::<f64>() / (mf * mf);
                     y[o].push(mean);
                     y_sd[o]
                         .as_mut()
                         .expect("sd vector exists when merging")
                         .push((known + scatter / mf).sqrt());
                 }
+            }
+            if g.len() == 1 {
+                ids.push(raw.ids[first].clone());
+            } else {
+                let member_ids: Vec<String> = g.iter().map(|&i| raw.ids[i].clone()).collect();
+                let merged_id = member_ids.join("+");
                 merged.push(MergedDuplicate {
                     ids: member_ids,
                     rows: g.iter().map(|&i| raw.rows[i]).collect(),
@@ -472,6 +529,17 @@ impl TrainingTable {
                 ids.push(merged_id);
             }
         }
+        let missing: Vec<MissingOutput> = (0..m)
+            .map(|o| {
+                let lacking: Vec<usize> =
+                    (0..raw.y.len()).filter(|&i| raw.y[i][o].is_nan()).collect();
+                MissingOutput {
+                    output: spec.outputs[o].clone(),
+                    ids: lacking.iter().map(|&i| raw.ids[i].clone()).collect(),
+                    rows: lacking.iter().map(|&i| raw.rows[i]).collect(),
+                }
+            })
+            .collect();
         let n_used = x.len();
         let required = d + 2;
         if n_used < required {
@@ -493,11 +561,21 @@ impl TrainingTable {
             }
         }
         for o in 0..m {
+            let n_o = points[o].len();
+            if n_o < required {
+                return Err(SurrogateError::TooFewOutputRows {
+                    column: spec.outputs[o].clone(),
+                    usable: n_o,
+                    required,
+                    n_inputs: d,
+                    missing: missing[o].rows.len(),
+                });
+            }
             let v0 = y[o][0];
             if y[o].iter().all(|v| *v == v0) {
                 return Err(SurrogateError::ConstantOutput {
                     column: spec.outputs[o].clone(),
-                    n_used,
+                    n_used: n_o,
                 });
             }
         }
@@ -507,16 +585,18 @@ impl TrainingTable {
             ids,
             rows,
             x,
+            points,
             y,
             y_sd,
             failed: raw.failed,
+            missing,
             merged,
             n_rows_read,
         })
     }
 
-    /// Number of training points used in the fit (after excluding failed runs and merging
-    /// duplicates).
+    /// Number of training points (after excluding failed runs and merging duplicates): the
+    /// union over outputs; output `o` uses [`TrainingTable::output_points`]`(o)` of them.
     pub fn n_used(&self) -> usize {
         self.x.len()
     }
@@ -552,22 +632,38 @@ impl TrainingTable {
     pub fn x(&self) -> &[Vec<f64>] {
         &self.x
     }
-    /// Values of output `o` per training point (original units).
+    /// Training points of output `o`: indices into [`TrainingTable::x`], increasing. All points
+    /// unless some runs lack that output.
+    pub fn output_points(&self, o: usize) -> &[usize] {
+        &self.points[o]
+    }
+    /// Runs lacking each output (one entry per output, in model order; empty lists where none
+    /// is missing).
+    pub fn missing_outputs(&self) -> &[MissingOutput] {
+        &self.missing
+    }
+    /// Values of output `o` at its training points [`TrainingTable::output_points`] (original
+    /// units).
     pub fn y(&self, o: usize) -> &[f64] {
         &self.y[o]
     }
-    /// Known sd of output `o` per training point, if the table had a `<output>_sd` column or
+    /// Known sd of output `o` at its training points, if the table had a `<output>_sd` column or
     /// duplicates were merged.
     pub fn y_sd(&self, o: usize) -> Option<&[f64]> {
         self.y_sd[o].as_deref()
     }
     pub(crate) fn parts(&self) -> TableParts<'_> {
-        (&self.x, &self.y, &self.y_sd)
+        (&self.x, &self.points, &self.y, &self.y_sd)
     }
 }
 
-/// (inputs, outputs, known sds) of a table.
-pub(crate) type TableParts<'a> = (&'a [Vec<f64>], &'a [Vec<f64>], &'a [Option<Vec<f64>>]);
+/// (inputs, per-output point indices, per-output values, per-output known sds) of a table.
+pub(crate) type TableParts<'a> = (
+    &'a [Vec<f64>],
+    &'a [Vec<usize>],
+    &'a [Vec<f64>],
+    &'a [Option<Vec<f64>>],
+);
 
 #[derive(Default)]
 struct RawRows {
@@ -577,6 +673,17 @@ struct RawRows {
     y: Vec<Vec<f64>>,
     sd: Vec<Vec<Option<f64>>>,
     failed: Vec<FailedRun>,
+}
+
+fn all_missing_reason(spec: &TableSpec) -> String {
+    if spec.outputs.len() == 1 {
+        format!("output '{}' is missing or NaN", spec.outputs[0])
+    } else {
+        format!(
+            "all outputs ({}) are missing or NaN",
+            spec.outputs.join(", ")
+        )
+    }
 }
 
 fn validate_spec(spec: &TableSpec) -> Result<(), SurrogateError> {

@@ -184,11 +184,11 @@ fn unknown_version_and_foreign_files_are_rejected() {
     let path = tmp("v.json");
     s.save(&path).unwrap();
     let text = std::fs::read_to_string(&path).unwrap();
-    assert!(text.contains("\"format_version\": 1"));
+    assert!(text.contains("\"format_version\": 2"));
     let v99 = tmp("v99.json");
     std::fs::write(
         &v99,
-        text.replace("\"format_version\": 1", "\"format_version\": 99"),
+        text.replace("\"format_version\": 2", "\"format_version\": 99"),
     )
     .unwrap();
     match Surrogate::load(&v99) {
@@ -196,7 +196,7 @@ fn unknown_version_and_foreign_files_are_rejected() {
             found, supported, ..
         }) => {
             assert_eq!(found, "99");
-            assert_eq!(supported, 1);
+            assert_eq!(supported, 2);
         }
         other => panic!("expected UnsupportedVersion, got {other:?}"),
     }
@@ -248,4 +248,31 @@ fn training_is_deterministic_for_a_seed() {
     let a = trained(KernelKind::Matern52, MeanKind::Constant);
     let b = trained(KernelKind::Matern52, MeanKind::Constant);
     assert_eq!(a.model_file(), b.model_file());
+}
+
+/// A version-1 file (every output on every point; no `output_points`, no `missing_outputs`)
+/// still loads, predicts bit-identically and is upgraded to version 2.
+#[test]
+fn version_1_files_load_and_predict_identically() {
+    let s = trained(KernelKind::Matern52, MeanKind::Constant);
+    let mut v: serde_json::Value =
+        serde_json::from_str(&s.model_file().to_json().unwrap()).unwrap();
+    v["format_version"] = serde_json::json!(1);
+    let t = v["training"].as_object_mut().unwrap();
+    assert!(t.remove("output_points").is_some());
+    assert!(t.remove("missing_outputs").is_some());
+    let path = tmp("v1.json");
+    std::fs::write(&path, serde_json::to_string(&v).unwrap()).unwrap();
+    let l = Surrogate::load(&path).unwrap();
+    assert_eq!(l.model_file().format_version, 2);
+    for o in 0..3 {
+        assert_eq!(l.output_points(o), (0..45).collect::<Vec<_>>().as_slice());
+    }
+    for x in probe_points() {
+        let a = s.predict(&x).unwrap();
+        let b = l.predict(&x).unwrap();
+        for o in 0..3 {
+            assert_eq!(bits(&a[o]), bits(&b[o]));
+        }
+    }
 }

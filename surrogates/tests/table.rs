@@ -191,22 +191,43 @@ fn failed_runs_are_reported_and_excluded() {
         "run5,0.625,0.375,2.265625,0.25,ok",
         "run5,0.625,0.375,NaN,0.25,ok",
     );
-    csv = csv.replace("run6,0.75,0.25,2.3125,0.5,ok", "run6,garbage,0.25,,0.5,ok");
+    // All outputs missing: a failed run (its garbage input is never parsed).
+    csv = csv.replace("run6,0.75,0.25,2.3125,0.5,ok", "run6,garbage,0.25,,nan,ok");
+    csv = csv.replace(
+        "run7,0.875,0.125,2.390625,0.75,ok",
+        "run7,0.875,0.125,inf,0.75,ok",
+    );
     let t = read(&csv, &spec(&["a", "b"], &["y", "z"])).unwrap();
+    // run5 lacks only y: kept for z.
     assert_eq!(t.n_used(), 5);
     let failed: Vec<(&str, usize)> = t
         .failed_runs()
         .iter()
         .map(|f| (f.id.as_str(), f.row))
         .collect();
-    assert_eq!(failed, vec![("run2", 3), ("run5", 6), ("run6", 7)]);
+    assert_eq!(failed, vec![("run2", 3), ("run6", 7), ("run7", 8)]);
     assert!(t.failed_runs()[0].reason.contains("timeout"));
-    assert!(t.failed_runs()[1].reason.contains("'y'"));
+    assert!(t.failed_runs()[1].reason.contains("all outputs"));
+    assert!(t.failed_runs()[2].reason.contains("'y' is not finite"));
     assert!(
         !t.ids()
             .iter()
-            .any(|i| i == "run2" || i == "run5" || i == "run6")
+            .any(|i| i == "run2" || i == "run6" || i == "run7")
     );
+    let miss = t.missing_outputs();
+    assert_eq!(miss.len(), 2);
+    assert_eq!(
+        (
+            miss[0].output.as_str(),
+            miss[0].ids.clone(),
+            miss[0].rows.clone()
+        ),
+        ("y", vec!["run5".to_string()], vec![6])
+    );
+    assert!(miss[1].ids.is_empty());
+    assert_eq!(t.output_points(0), &[0, 1, 2, 3]);
+    assert_eq!(t.output_points(1), &[0, 1, 2, 3, 4]);
+    assert_eq!(t.ids()[4], "run5");
     // The fit report and the model file carry them too.
     let (s, rep) = Surrogate::train(
         &t,
@@ -219,6 +240,9 @@ fn failed_runs_are_reported_and_excluded() {
     assert_eq!(rep.failed_runs.len(), 3);
     assert_eq!(s.model_file().training.failed_runs.len(), 3);
     assert_eq!(s.n_train(), 5);
+    assert_eq!((rep.outputs[0].n_train, rep.outputs[1].n_train), (4, 5));
+    assert_eq!(rep.missing_outputs[0].rows, vec![6]);
+    assert_eq!(s.model_file().training.missing_outputs, rep.missing_outputs);
 }
 
 #[test]
