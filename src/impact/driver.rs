@@ -297,6 +297,7 @@ impl ImpactPhase {
             dir,
             &spec.projectile,
             setup.deposition.injected_momentum_kgms,
+            setup.deposition.injected_kinetic_energy_j(),
             &spec.diagnostics,
             setup.reference,
             setup.spacing_m,

@@ -135,6 +135,20 @@ pub enum ProjectileError {
     },
 }
 
+impl Deposition {
+    /// Kinetic energy the representation put into the absorbing particles (J), ½M′Δv² for
+    /// particles at rest.
+    pub fn injected_kinetic_energy_j(&self) -> f64 {
+        let m: f64 = self
+            .injected_momentum_kgms
+            .iter()
+            .map(|p| p * p)
+            .sum::<f64>()
+            .sqrt();
+        0.5 * m * self.velocity_change_ms
+    }
+}
+
 impl ProjectileSpec {
     /// Checks m, U, δ > 0, a non-zero direction and 1 ≤ k.
     pub fn validate(&self) -> Result<(), ProjectileError> {

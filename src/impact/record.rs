@@ -48,6 +48,11 @@ pub struct ImpactDiagnosticsSpec {
     pub plateau_min_time_s: f64,
     /// Relative tolerance of the crater-growth stop time on the displaced mass.
     pub growth_tolerance: f64,
+    /// Largest change of the total energy (kinetic + internal + gravitational) allowed, as a
+    /// fraction of the kinetic energy the projectile representation put in; beyond it the run
+    /// stops as numerically unstable (0 disables the check). Stable coarse DART runs stay
+    /// below 0.03; unstable ones reach 1.
+    pub max_energy_error: f64,
 }
 
 impl Default for ImpactDiagnosticsSpec {
@@ -61,6 +66,7 @@ impl Default for ImpactDiagnosticsSpec {
             plateau_tolerance: 0.02,
             plateau_min_time_s: 0.0,
             growth_tolerance: 0.02,
+            max_energy_error: 0.2,
         }
     }
 }
@@ -148,6 +154,7 @@ pub struct ImpactRecorder {
     escape: EscapeSettings,
     threshold_m: f64,
     excess_momentum_kgms: [f64; 3],
+    injected_energy_j: f64,
     path: PathBuf,
     reference: Conserved,
     rows: Vec<Row>,
@@ -164,6 +171,24 @@ pub enum RecordError {
         /// Cause.
         #[source]
         source: DiagnosticsError,
+    },
+    /// The total energy drifted beyond `max_energy_error` of the injected kinetic energy.
+    #[error(
+        "numerically unstable at t = {time_s} s: the total energy changed by {change_j:.3e} J, \
+         {fraction:.2} of the {injected_j:.3e} J the projectile put in (limit \
+         impact.diagnostics.max_energy_error = {limit})"
+    )]
+    Unstable {
+        /// Simulated time.
+        time_s: f64,
+        /// Energy change since t = 0 (J).
+        change_j: f64,
+        /// Kinetic energy injected by the projectile representation (J).
+        injected_j: f64,
+        /// |change| / injected.
+        fraction: f64,
+        /// The limit.
+        limit: f64,
     },
     /// File input/output failed.
     #[error("{path}: {source}")]
@@ -186,6 +211,7 @@ impl ImpactRecorder {
         dir: &Path,
         projectile: &ProjectileSpec,
         injected_momentum_kgms: [f64; 3],
+        injected_energy_j: f64,
         spec: &super::ImpactDiagnosticsSpec,
         reference: Conserved,
         spacing_m: f64,
@@ -208,6 +234,7 @@ impl ImpactRecorder {
                 max_iterations: 50,
             },
             threshold_m: spacing_m,
+            injected_energy_j,
             excess_momentum_kgms: {
                 let u = projectile.velocity_ms();
                 [0, 1, 2].map(|k| injected_momentum_kgms[k] - projectile.mass_kg * u[k])
@@ -321,10 +348,21 @@ impl ImpactRecorder {
                 .map(|b| b.omega_deg.unwrap_or(f64::NAN))
                 .collect(),
         };
+        let change_j = c.total_energy_j - r.total_energy_j;
         // A resumed run repeats output times after its checkpoint: keep one row per time.
         self.rows.retain(|old| old.time_s < t);
         self.rows.push(row);
         self.write()?;
+        let limit = self.spec.max_energy_error;
+        if limit > 0.0 && change_j.abs() > limit * self.injected_energy_j {
+            return Err(RecordError::Unstable {
+                time_s: t,
+                change_j,
+                injected_j: self.injected_energy_j,
+                fraction: change_j.abs() / self.injected_energy_j,
+                limit,
+            });
+        }
         Ok(self.rows.last().expect("a row was just pushed"))
     }
 

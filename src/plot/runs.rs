@@ -374,14 +374,19 @@ fn draw(path: &Path, fig: &RunsFigure) -> Result<(), RunsPlotError> {
         }
         None => (root.clone(), None),
     };
-    let crange = fig
-        .points
-        .color
-        .as_deref()
-        .map(|c| padded(range(c.iter()), 0.0));
+    let crange = fig.points.color.as_deref().map(ColourScale::of);
     draw_main(&main, fig, crange)?;
     if let (Some(area), Some(cr), Some(name)) = (bar, crange, fig.columns.color) {
-        draw_colour_bar(&area, cr, name)?;
+        if cr.log {
+            draw_colour_bar(
+                &area,
+                cr,
+                (cr.lo..cr.hi).log_scale(),
+                &format!("{name} [log]"),
+            )?;
+        } else {
+            draw_colour_bar(&area, cr, cr.lo..cr.hi, name)?;
+        }
     }
     root.present()
         .map_err(|e| RunsPlotError::Draw(format!("cannot write {}: {e:?}", path.display())))
@@ -432,7 +437,7 @@ fn label(v: f64) -> String {
 fn draw_main(
     area: &DrawingArea<BitMapBackend, Shift>,
     fig: &RunsFigure,
-    crange: Option<(f64, f64)>,
+    crange: Option<ColourScale>,
 ) -> Result<(), RunsPlotError> {
     let p = fig.points;
     // The horizontal range is padded, and the band sampled, evenly in the axis' own scale.
@@ -506,7 +511,7 @@ struct BandSample {
 fn draw_chart<X>(
     area: &DrawingArea<BitMapBackend, Shift>,
     fig: &RunsFigure,
-    crange: Option<(f64, f64)>,
+    crange: Option<ColourScale>,
     x_axis: X,
     y_axis: std::ops::Range<f64>,
     band: Option<&[BandSample]>,
@@ -574,7 +579,7 @@ where
     };
     let colour = |i: usize| -> RGBColor {
         match (&p.color, crange) {
-            (Some(c), Some((lo, hi))) => viridis((c[i] - lo) / (hi - lo)),
+            (Some(c), Some(scale)) => viridis(scale.fraction(c[i])),
             _ => blue,
         }
     };
@@ -622,17 +627,60 @@ where
     Ok(())
 }
 
-fn draw_colour_bar(
+/// The colour column's range; positive values spanning more than two decades (e.g. cohesion,
+/// sampled log-uniformly) are coloured by their logarithm.
+#[derive(Debug, Clone, Copy)]
+struct ColourScale {
+    lo: f64,
+    hi: f64,
+    log: bool,
+}
+
+impl ColourScale {
+    fn of(values: &[f64]) -> ColourScale {
+        let (lo, hi) = padded(range(values.iter()), 0.0);
+        ColourScale {
+            lo,
+            hi,
+            log: lo > 0.0 && hi / lo > 100.0,
+        }
+    }
+
+    /// Position of `v` on the colour map, 0 at `lo` and 1 at `hi`.
+    fn fraction(&self, v: f64) -> f64 {
+        if self.log {
+            (v / self.lo).ln() / (self.hi / self.lo).ln()
+        } else {
+            (v - self.lo) / (self.hi - self.lo)
+        }
+    }
+
+    /// The value at position `t` on the colour map.
+    fn value(&self, t: f64) -> f64 {
+        if self.log {
+            self.lo * (self.hi / self.lo).powf(t)
+        } else {
+            self.lo + t * (self.hi - self.lo)
+        }
+    }
+}
+
+fn draw_colour_bar<Y>(
     area: &DrawingArea<BitMapBackend, Shift>,
-    (lo, hi): (f64, f64),
+    scale: ColourScale,
+    y_axis: Y,
     name: &str,
-) -> Result<(), RunsPlotError> {
+) -> Result<(), RunsPlotError>
+where
+    Y: AsRangedCoord<Value = f64>,
+    Y::CoordDescType: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
     let mut chart = ChartBuilder::on(area)
         .margin_top(15)
         .margin_bottom(65)
         .margin_right(5)
         .y_label_area_size(60)
-        .build_cartesian_2d(0.0..1.0, lo..hi)
+        .build_cartesian_2d(0.0..1.0, y_axis)
         .map_err(draw_err)?;
     let yfmt = |v: &f64| label(*v);
     chart
@@ -649,11 +697,36 @@ fn draw_colour_bar(
     let steps = 100;
     chart
         .draw_series((0..steps).map(|k| {
-            let a = lo + (hi - lo) * f64::from(k) / f64::from(steps);
-            let b = lo + (hi - lo) * f64::from(k + 1) / f64::from(steps);
+            let a = scale.value(f64::from(k) / f64::from(steps));
+            let b = scale.value(f64::from(k + 1) / f64::from(steps));
             let t = (f64::from(k) + 0.5) / f64::from(steps);
             Rectangle::new([(0.0, a), (1.0, b)], viridis(t).filled())
         }))
         .map_err(draw_err)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn colour_scale_is_logarithmic_over_decades() {
+        let log = ColourScale::of(&[0.1, 3.0, 1000.0]);
+        assert!(log.log);
+        // The geometric mean of the ends sits in the middle of the colour map.
+        assert!((log.fraction(10.0) - 0.5).abs() < 1e-12);
+        assert!((log.value(0.5) - 10.0).abs() < 1e-9);
+        let lin = ColourScale::of(&[1.0, 50.0]);
+        assert!(!lin.log);
+        assert!((lin.fraction(25.5) - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn viridis_ends_and_middle() {
+        assert_eq!(viridis(0.0), RGBColor(68, 1, 84));
+        assert_eq!(viridis(0.5), RGBColor(33, 145, 140));
+        assert_eq!(viridis(1.0), RGBColor(253, 231, 37));
+        assert_eq!(viridis(2.0), viridis(1.0));
+    }
 }
