@@ -112,16 +112,9 @@ fn collapse(c: Column) -> Collapse {
     }
     let gravity = scenario.gravity;
     let setup = scenario.build(&path, path.parent().unwrap()).unwrap();
-    let mut sim = Simulation::with_models(
-        setup.particles,
-        setup.materials,
-        setup.solids,
-        setup.porosity,
-        setup.artificial_stress,
-        setup.solver,
-    )
-    .unwrap();
-    sim.fixed_velocity = setup.fixed_velocity;
+    let fixed = setup.fixed_velocity.clone();
+    let mut sim = setup.into_simulation().unwrap();
+    sim.fixed_velocity = fixed;
     sim.gravity = gravity;
     sim.refresh().unwrap();
     Collapse {

@@ -3,7 +3,6 @@
 //! profile P(r) = (2π/3)Gρ²(R² − r²) within 10 % for r < 0.8R. Dimensionless units (G = 1,
 //! ρ = 1, R = 1) with a stiff linear EOS (K = 200, so the compression is ~1 %).
 
-use ejecta::sph::integrator::Simulation;
 use ejecta::sph::relaxation::{Relaxation, relax};
 use ejecta::sph::scenario::Scenario;
 use std::path::Path;
@@ -41,15 +40,7 @@ fn relaxed_sphere_is_lithostatic_and_at_rest() {
     let setup = scenario
         .build(Path::new("sphere.toml"), Path::new("."))
         .unwrap();
-    let mut sim = Simulation::with_models(
-        setup.particles,
-        setup.materials,
-        setup.solids,
-        setup.porosity,
-        setup.artificial_stress,
-        setup.solver,
-    )
-    .unwrap();
+    let mut sim = setup.into_simulation().unwrap();
     sim.gravity = scenario.gravity;
     // Sound crossing R/c = 1/√200 ≈ 0.07; τ = 0.4 damps the slow gravity modes (ω ~ 2.5)
     // near critically, 3 time units = 40 crossings.

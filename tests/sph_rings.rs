@@ -76,15 +76,7 @@ fn rings(spacing: f64, artificial_stress: bool) -> Rings {
     let shear_modulus = setup.solids[0].as_ref().unwrap().shear_modulus_pa;
     let first_ring = setup.particles.len() / 2;
     let initial_energy_jkg = setup.particles.internal_energy_jkg.clone();
-    let sim = Simulation::with_models(
-        setup.particles,
-        setup.materials,
-        setup.solids,
-        setup.porosity,
-        setup.artificial_stress,
-        setup.solver,
-    )
-    .unwrap();
+    let sim = setup.into_simulation().unwrap();
     assert!(
         sim.particles.position_m[..first_ring]
             .iter()

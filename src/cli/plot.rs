@@ -598,17 +598,7 @@ fn parse_pairs(s: &str, flag: &str) -> Result<Vec<(String, f64)>> {
 
 /// Header and columns of a samples CSV, naming the row and column of a bad value.
 fn read_samples(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>)> {
-    let mut rdr = csv::ReaderBuilder::new()
-        .comment(Some(b'#'))
-        .trim(csv::Trim::All)
-        .from_path(path)
-        .with_context(|| format!("cannot read {}", path.display()))?;
-    let header: Vec<String> = rdr
-        .headers()
-        .with_context(|| format!("{}: cannot read the header", path.display()))?
-        .iter()
-        .map(String::from)
-        .collect();
+    let (mut rdr, header) = crate::plot::open_csv(path)?;
     super::check_unique_columns(path, header.iter().map(String::as_str))?;
     let mut cols = vec![Vec::new(); header.len()];
     for (r, rec) in rdr.records().enumerate() {

@@ -326,6 +326,21 @@ mod tests {
         p
     }
 
+    /// A 10 kg projectile at 6 km/s along `direction`, merged into 4 particles.
+    fn spec(direction: [f64; 3], representation: Representation) -> ProjectileSpec {
+        ProjectileSpec {
+            mass_kg: 10.0,
+            speed_ms: 6000.0,
+            direction,
+            impact_point_m: None,
+            representation,
+            deposition_particles: 4,
+            density_kgm3: 2700.0,
+            coupling_mu: 0.41,
+            coupling_nu: 0.4,
+        }
+    }
+
     fn totals(p: &Particles) -> ([f64; 3], f64, f64) {
         let mut mom = [0.0; 3];
         let (mut e, mut m) = (0.0, 0.0);
@@ -342,17 +357,7 @@ mod tests {
 
     #[test]
     fn merger_conserves_mass_momentum_and_energy() {
-        let spec = ProjectileSpec {
-            mass_kg: 10.0,
-            speed_ms: 6000.0,
-            direction: [0.3, 0.0, -1.0],
-            impact_point_m: None,
-            representation: Representation::Merger,
-            deposition_particles: 4,
-            density_kgm3: 2700.0,
-            coupling_mu: 0.41,
-            coupling_nu: 0.4,
-        };
+        let spec = spec([0.3, 0.0, -1.0], Representation::Merger);
         spec.validate().unwrap();
         let mut p = block();
         let (m0, e0, mass0) = totals(&p);
@@ -376,17 +381,7 @@ mod tests {
 
     #[test]
     fn coupling_representation_keeps_the_coupling_parameter() {
-        let spec = ProjectileSpec {
-            mass_kg: 10.0,
-            speed_ms: 6000.0,
-            direction: [0.0, 0.0, -1.0],
-            impact_point_m: None,
-            representation: Representation::Coupling,
-            deposition_particles: 4,
-            density_kgm3: 2700.0,
-            coupling_mu: 0.41,
-            coupling_nu: 0.4,
-        };
+        let spec = spec([0.0, 0.0, -1.0], Representation::Coupling);
         let mut p = block();
         let (_, e0, _) = totals(&p);
         let d = deposit(&mut p, &spec);
@@ -408,17 +403,7 @@ mod tests {
 
     #[test]
     fn bad_values_name_the_key() {
-        let mut spec = ProjectileSpec {
-            mass_kg: 10.0,
-            speed_ms: 6000.0,
-            direction: [0.0; 3],
-            impact_point_m: None,
-            representation: Representation::Coupling,
-            deposition_particles: 4,
-            density_kgm3: 2700.0,
-            coupling_mu: 0.41,
-            coupling_nu: 0.4,
-        };
+        let mut spec = spec([0.0; 3], Representation::Coupling);
         assert!(
             spec.validate()
                 .unwrap_err()

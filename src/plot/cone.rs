@@ -90,17 +90,7 @@ impl ConeSeries {
     /// Reads the `time_s` and `cone_*_deg` columns of a `diagnostics.csv`; errors name the file,
     /// the data row and the column.
     pub fn read(path: &Path) -> Result<ConeSeries> {
-        let mut rdr = csv::ReaderBuilder::new()
-            .comment(Some(b'#'))
-            .trim(csv::Trim::All)
-            .from_path(path)
-            .with_context(|| format!("cannot read {}", path.display()))?;
-        let header: Vec<String> = rdr
-            .headers()
-            .with_context(|| format!("{}: cannot read the header", path.display()))?
-            .iter()
-            .map(String::from)
-            .collect();
+        let (mut rdr, header) = super::open_csv(path)?;
         let time_col = header
             .iter()
             .position(|h| h == "time_s")

@@ -44,3 +44,21 @@ pub(crate) fn tick_label(v: f64, decimals: usize, small: f64, large: f64) -> Str
             .to_string()
     }
 }
+
+/// Opens a CSV file for figures (`#` comment lines, trimmed cells) and reads its header; errors
+/// name the file.
+pub(crate) fn open_csv(path: &Path) -> anyhow::Result<(csv::Reader<std::fs::File>, Vec<String>)> {
+    use anyhow::Context;
+    let mut rdr = csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .trim(csv::Trim::All)
+        .from_path(path)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    let header: Vec<String> = rdr
+        .headers()
+        .with_context(|| format!("{}: cannot read the header", path.display()))?
+        .iter()
+        .map(String::from)
+        .collect();
+    Ok((rdr, header))
+}

@@ -20,7 +20,9 @@ use super::artificial_stress::ArtificialStress;
 use super::derivatives::{DensityMode, RhsConfig};
 use super::eos::Eos;
 use super::gravity::GravityModel;
-use super::integrator::{SolverConfig, TimeStepConfig, h_factor_for_neighbours};
+use super::integrator::{
+    Simulation, SolverConfig, SolverError, TimeStepConfig, h_factor_for_neighbours,
+};
 use super::interactions::ViscosityParams;
 use super::kernel::{Kernel, KernelKind};
 use super::late_stage::LateStage;
@@ -322,6 +324,21 @@ pub struct Setup {
     /// Prescribed-velocity mask for `Simulation::fixed_velocity`, one entry per particle
     /// (`fixed = true` lattice blocks); empty when no block is fixed.
     pub fixed_velocity: Vec<bool>,
+}
+
+impl Setup {
+    /// The simulation of this set-up ([`Simulation::with_models`]); run configuration such as
+    /// gravity and fixed particles is set by the caller.
+    pub fn into_simulation(self) -> Result<Simulation, SolverError> {
+        Simulation::with_models(
+            self.particles,
+            self.materials,
+            self.solids,
+            self.porosity,
+            self.artificial_stress,
+            self.solver,
+        )
+    }
 }
 
 impl Scenario {
