@@ -259,7 +259,7 @@ fn print(label: &str, r: &Rings, samples: &[Sample]) {
     eprintln!(
         "{label}: {} particles, {} steps; at t = {}: {} components (pieces {:?}, exchanged \
          {}; most {most}), ring velocities {:+.4} {:+.4} (of ∓{SPEED}); (K + U)/E0 − 1: \
-         worst {worst_total:+.4}, end {:+.4}; (K + E_el)/E0 − 1: highest {worst_mech:+.4}, \
+         worst {worst_total:+.2e}, end {:+.2e}; (K + E_el)/E0 − 1: highest {worst_mech:+.4}, \
          end {:+.4}",
         r.sim.particles.len(),
         r.sim.step,
@@ -310,19 +310,15 @@ fn with_artificial_stress_the_rings_bounce_apart_in_one_piece() {
     for s in &samples {
         assert!(s.mechanical() < 1.01 * e0, "{s:?}");
     }
-    // 2. Kinetic plus internal energy, the solver's own bookkeeping (u gains P dρ/ρ², S:ε̇/ρ
-    //    and the viscous heat). It is not exactly conserved here: the stress power uses the
-    //    corrected velocity gradient while the momentum equation uses the plain kernel
-    //    gradient, and the artificial-stress force does work that du/dt does not book.
-    //    Measured (Δ = 0.2): up to +11.4 % while the rings are in contact (4.1 % of it is
-    //    the artificial-stress work; halving the time step changes nothing, so the rest is
-    //    spatial), −2.6 % at t = 140 (Δ = 0.1: +13.9 %, +3.3 %). The bounds leave a third
-    //    of headroom; a sign error in the S:ε̇ or P work gives ≈ −100 %.
+    // 2. Kinetic plus internal energy, the solver's own bookkeeping (u gains P dρ/ρ², the
+    //    stress and artificial-stress work in the pair form matching their forces, and the
+    //    viscous heat). Validation.md §4 asks for < 1 % drift. Measured (Δ = 0.2): below
+    //    5e-5 at every sample. (With the corrected-gradient S:ε̇/ρ and no artificial-stress
+    //    work it reached +11.4 %; a sign error in either work gives tens of per cent.)
     for s in &samples {
         let drift = s.total() / e0 - 1.0;
-        assert!(drift.abs() < 0.15, "{s:?}: drift {drift:+.4}");
+        assert!(drift.abs() < 0.01, "{s:?}: drift {drift:+.6}");
     }
-    assert!((end.total() / e0 - 1.0).abs() < 0.04, "{end:?}");
     // The stored internal energy is at least the elastic energy (the surplus is heat).
     for s in &samples {
         assert!(s.internal > s.elastic - 0.01 * e0, "{s:?}");

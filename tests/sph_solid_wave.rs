@@ -166,8 +166,9 @@ fn longitudinal_wave_speed_within_two_percent() {
         "half the energy should be elastic: {}",
         k1 / k0
     );
-    // Measured +0.9 %: the Benz–Asphaug form with the corrected ∇v is not pairwise
-    // conservative. A wrong sign of the work term would give ≈ −100 %.
+    // Measured +0.92 %, the same with the corrected-gradient S:ε̇/ρ and with the pair form,
+    // so it is not the stress bookkeeping; u here is ~1e9 times the pulse's specific kinetic
+    // energy, so round-off in u is the likely cause. A wrong sign would give ≈ −100 %.
     assert!(drift.abs() < 3e-2, "energy drift {drift:e}");
     // The stress really is carried: S_xx ≈ −(4/3)G·ε at the pulse, non-zero.
     let sxx = sim.particles.field("stress_xx").unwrap();

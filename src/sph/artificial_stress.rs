@@ -87,6 +87,15 @@ pub fn acceleration(
     tensor::mul_vec(&sum, grad_w).map(|a| m_j * factor * a)
 }
 
+/// The pair power `−½ v_ij·a_ij` (W/kg) added to du_i/dt, `pair_acceleration` being
+/// [`acceleration`]: its work split equally between the two particles, so the artificial stress
+/// exchanges kinetic and internal energy instead of creating either.
+#[inline]
+pub fn power(v_ij: [f64; 3], pair_acceleration: [f64; 3]) -> f64 {
+    let a = pair_acceleration;
+    -0.5 * (v_ij[0] * a[0] + v_ij[1] * a[1] + v_ij[2] * a[2])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -8,14 +8,14 @@ use rayon::prelude::*;
 
 use super::artificial_stress::{self, ArtificialStress};
 use super::interactions::{
-    balsara_factor, continuity, dot, energy, kernel_gradient, momentum, mu, stress_momentum,
-    viscosity_pi,
+    balsara_factor, continuity, dot, energy, kernel_gradient, momentum, mu, stress_energy,
+    stress_momentum, viscosity_pi,
 };
 use super::kernel::Kernel;
 use super::material_table::{SolidMaterial, SphMaterial};
 use super::neighbours::{NeighbourError, NeighbourList, find_neighbours};
 use super::porosity::{PAlpha, deviatoric_rate};
-use super::strength::hooke::{deviatoric_power_wkg, deviatoric_stress_rate, strain_rate};
+use super::strength::hooke::deviatoric_stress_rate;
 use super::strength::tensor::{IDENTITY, Tensor3, ZERO};
 
 /// How density is obtained.
@@ -144,8 +144,9 @@ pub fn evaluate(
 /// Order (physics.md §2): neighbours → EOS → tension limit of the strength model → return of
 /// the trial S onto the yield surface → pair loop with σ = −P·I + S, which also sums the
 /// velocity gradient and the correction matrix M → per particle: L, ∇v, dS/dt (Hooke +
-/// Jaumann) and the strain-rate work S:ε̇/ρ in du/dt. With `stress = None` the arithmetic is
-/// exactly the hydrodynamic one.
+/// Jaumann). The stress work S:ε̇/ρ in du/dt is the pair form paired with the stress force
+/// (`interactions::stress_energy`), so total energy is conserved to time-integration error.
+/// With `stress = None` the arithmetic is exactly the hydrodynamic one.
 pub fn evaluate_with_stress(
     state: &StateView<'_>,
     stress: Option<StressView<'_>>,
@@ -359,6 +360,7 @@ pub fn evaluate_with_models(
                     a[0] += fa[0];
                     a[1] += fa[1];
                     a[2] += fa[2];
+                    e += artificial_stress::power(vij, fa);
                 }
             }
             if let Some(sr) = &s_over_rho2 {
@@ -369,6 +371,7 @@ pub fn evaluate_with_models(
                 a[0] += fs[0];
                 a[1] += fs[1];
                 a[2] += fs[2];
+                e += stress_energy(pj.m, si, vij, gw);
                 let vol = pj.m_over_rho;
                 for r in 0..3 {
                     let dv = -vol * vij[r];
@@ -426,7 +429,6 @@ pub fn evaluate_with_models(
                             );
                             *sdot = deviatoric_rate(sdot, &s_ret[i], alpha[i], &rate);
                         }
-                        *du += deviatoric_power_wkg(&s_ret[i], &strain_rate(&grad_v), density[i]);
                     }
                 });
         }
@@ -476,7 +478,8 @@ struct PairSums {
 
 /// P after the strength model's treatment of tension, and the trial S returned onto the yield
 /// surface at that P, both at the particle's damage `damage` (physics.md §5, §6). The plastic work is not added to u separately: the
-/// energy equation's S:ε̇/ρ with the returned S already contains it (`strength::radial_return`).
+/// energy equation's stress work with the returned S already contains it
+/// (`strength::radial_return`).
 #[inline]
 pub fn limit_and_return(
     solid: &SolidMaterial,

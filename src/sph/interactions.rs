@@ -121,6 +121,22 @@ pub fn stress_momentum(m_j: f64, s_over_rho2_sum: &[[f64; 3]; 3], grad_w: [f64; 
     ]
 }
 
+/// Deviatoric-stress pair term of the energy equation: −m_j v_ij·(S_i/ρ_i²)·∇_iW_ij (W/kg), the
+/// partner of [`stress_momentum`]. Summed over i and j it is exactly minus the kinetic power of
+/// the stress force, so the pair loop conserves total energy (as [`energy`] does for pressure).
+/// The strain rate used for dS/dt is the corrected gradient; using it here too would break that
+/// pairing and leak energy wherever the correction is large (free surfaces, boulder edges).
+#[inline]
+pub fn stress_energy(
+    m_j: f64,
+    s_i_over_rho2: &[[f64; 3]; 3],
+    v_ij: [f64; 3],
+    grad_w: [f64; 3],
+) -> f64 {
+    let s = s_i_over_rho2;
+    -m_j * (v_ij[0] * dot(s[0], grad_w) + v_ij[1] * dot(s[1], grad_w) + v_ij[2] * dot(s[2], grad_w))
+}
+
 /// Balsara (1995) limiter f = |∇·v|/(|∇·v| + |∇×v| + 10⁻⁴ c/h): ≈ 1 in shocks, ≈ 0 in shear.
 #[inline]
 pub fn balsara_factor(div_v: f64, curl_v_norm: f64, c: f64, h: f64) -> f64 {

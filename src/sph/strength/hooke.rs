@@ -57,14 +57,6 @@ pub fn velocity_gradient_term(
     std::array::from_fn(|a| std::array::from_fn(|b| vol * (v_j[a] - v_i[a]) * corrected_grad_w[b]))
 }
 
-/// Deviatoric stress power per unit mass `S:ε̇/ρ` (W/kg), the strength term of the
-/// Benz–Asphaug energy equation (physics.md §1); it includes the plastic work when `s` is the
-/// stress after the plastic return.
-#[inline]
-pub fn deviatoric_power_wkg(s: &Tensor3, strain_rate: &Tensor3, density_kgm3: f64) -> f64 {
-    tensor::double_dot(s, strain_rate) / density_kgm3
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -137,10 +129,6 @@ mod tests {
         let dst = tensor::transpose(&ds);
         let pairs = ds.iter().flatten().zip(dst.iter().flatten());
         assert!(pairs.into_iter().all(|(x, y)| (x - y).abs() < 1e-13));
-        // Power of the deviator: S:ε̇/ρ by hand for a diagonal case.
-        let sd = [[2.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]];
-        let e = [[1.0, 5.0, 0.0], [5.0, 0.0, 0.0], [0.0, 0.0, 3.0]];
-        assert_eq!(deviatoric_power_wkg(&sd, &e, 2.0), (2.0 - 3.0) / 2.0);
     }
 
     #[test]
