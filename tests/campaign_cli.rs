@@ -334,14 +334,19 @@ fn a_failed_run_is_recorded_not_retried_and_excluded_from_training() {
         "train output does not name the failed run:\n{all}"
     );
 
-    // --retry-failed runs it again once the scenario is fixed.
+    // --retry-failed runs it again once the scenario is fixed, from t = 0: a checkpoint the
+    // failed attempt left is removed, not resumed.
     std::fs::write(&bad, good).unwrap();
+    let stale = d.join("c/runs/0002/checkpoints/stale.ckpt");
+    std::fs::create_dir_all(stale.parent().unwrap()).unwrap();
+    std::fs::write(&stale, "left by the failed attempt").unwrap();
     ok(&ejecta(
         d,
         &["campaign", "run", "c", "--retry-failed", "--quiet"],
     ));
     assert!(!d.join("c/runs/0002/status.toml").exists());
     assert!(d.join("c/runs/0002/summary.toml").exists());
+    assert!(!stale.exists());
 }
 
 #[test]

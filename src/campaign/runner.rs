@@ -6,7 +6,8 @@
 //! * **corrupt**: `summary.toml` is there but is not a run report (damaged in a copy, edited by
 //!   hand, another program's file). Treated like a failed run: reported with the path and the
 //!   reason, and rerun only when asked (the bad file is kept as `summary.toml.corrupt`).
-//! * **failed**: `status.toml` says `status = "failed"` with the error; not retried unless asked.
+//! * **failed**: `status.toml` says `status = "failed"` with the error; not retried unless asked,
+//!   and then rerun from t = 0 (its checkpoints are removed).
 //! * **interrupted**: `checkpoints/` holds files; the run resumes from the newest valid one
 //!   (the solver repeats the uninterrupted run bit for bit).
 //! * **pending**: anything else; the run starts from t = 0 (overwriting partial outputs).
@@ -21,6 +22,7 @@ use serde::{Deserialize, Serialize};
 use super::collect::output_values;
 use super::plan::CampaignDir;
 use super::{CampaignError, keypath, run_dir, run_id, write_atomic};
+use crate::sph::io::out_dir::CHECKPOINT_DIR;
 use crate::sph::run::{RunOptions, run};
 
 /// The run summary the solver writes last.
@@ -111,7 +113,7 @@ pub fn run_state(dir: &Path) -> RunState {
     if let Some(s) = failed {
         return RunState::Failed(s.error);
     }
-    let has_checkpoints = std::fs::read_dir(dir.join("checkpoints"))
+    let has_checkpoints = std::fs::read_dir(dir.join(CHECKPOINT_DIR))
         .map(|mut d| d.next().is_some())
         .unwrap_or(false);
     if has_checkpoints {
@@ -171,6 +173,19 @@ pub fn run_one(
                 path: status.clone(),
                 message: e.to_string(),
             })?;
+            // A retry starts from t = 0: resuming from the checkpoint just before the failure
+            // would repeat it bit for bit, and a retry is asked for after a change of code or
+            // settings, which must then apply to the whole run.
+            let checkpoints = dir.join(CHECKPOINT_DIR);
+            match std::fs::remove_dir_all(&checkpoints) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                    return Err(CampaignError::Write {
+                        path: checkpoints,
+                        message: e.to_string(),
+                    });
+                }
+                _ => {}
+            }
         }
         RunState::Corrupt(_) => {
             // Kept for inspection; the rerun writes a fresh summary.
