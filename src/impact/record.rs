@@ -99,8 +99,61 @@ pub struct Row {
     pub momentum_drift_rel: f64,
     /// (E(t) − E(0)) / (½ m U²), E with gravity.
     pub energy_error_rel: f64,
-    /// Cone angles of [`NAMED_BANDS`] then of the scenario's bands (degrees; NaN where empty).
+    /// Cone angles of [`NAMED_BANDS`] then of the scenario's other bands (degrees; NaN where
+    /// empty).
     pub cones_deg: Vec<f64>,
+}
+
+/// The columns of `diagnostics.csv` before the cone angles, in the order of
+/// [`Row::scalars`]; `beta_sd` = |β_A − β_B| is derived, not stored.
+const SCALAR_COLUMNS: [&str; 11] = [
+    "time_s",
+    "beta_a",
+    "beta_b",
+    "beta_sd",
+    "ejecta_mass_kg",
+    "displaced_mass_kg",
+    "bound_mass_kg",
+    "axis_ratio_ab",
+    "removed_particles",
+    "momentum_drift_rel",
+    "energy_error_rel",
+];
+
+impl Row {
+    /// The values of [`SCALAR_COLUMNS`].
+    fn scalars(&self) -> [f64; 11] {
+        [
+            self.time_s,
+            self.beta_a,
+            self.beta_b,
+            (self.beta_a - self.beta_b).abs(),
+            self.ejecta_mass_kg,
+            self.displaced_mass_kg,
+            self.bound_mass_kg,
+            self.axis_ratio_ab,
+            self.removed_particles as f64,
+            self.momentum_drift_rel,
+            self.energy_error_rel,
+        ]
+    }
+
+    /// The inverse of [`Row::scalars`] (`beta_sd` is ignored), with the cone angles.
+    fn from_scalars(v: &[f64], cones_deg: Vec<f64>) -> Row {
+        Row {
+            time_s: v[0],
+            beta_a: v[1],
+            beta_b: v[2],
+            ejecta_mass_kg: v[4],
+            displaced_mass_kg: v[5],
+            bound_mass_kg: v[6],
+            axis_ratio_ab: v[7],
+            removed_particles: v[8] as usize,
+            momentum_drift_rel: v[9],
+            energy_error_rel: v[10],
+            cones_deg,
+        }
+    }
 }
 
 /// The `[impact]` table of `summary.toml`: the run's outputs for training tables.
@@ -250,12 +303,21 @@ impl ImpactRecorder {
         &self.reference
     }
 
+    /// The speed bands of the cone columns: [`NAMED_BANDS`], then the scenario's bands that are
+    /// not among them (so no column appears twice).
+    fn band_list(&self) -> Vec<[f64; 2]> {
+        let mut list = NAMED_BANDS.to_vec();
+        for b in &self.spec.bands_ms {
+            if !list.contains(b) {
+                list.push(*b);
+            }
+        }
+        list
+    }
+
     fn header(&self) -> String {
-        let mut h = String::from(
-            "time_s,beta_a,beta_b,beta_sd,ejecta_mass_kg,displaced_mass_kg,bound_mass_kg,\
-             axis_ratio_ab,removed_particles,momentum_drift_rel,energy_error_rel",
-        );
-        for b in NAMED_BANDS.iter().chain(&self.spec.bands_ms) {
+        let mut h = SCALAR_COLUMNS.join(",");
+        for b in self.band_list() {
             h.push_str(&format!(
                 ",cone_{}_{}_deg",
                 band_label(b[0]),
@@ -266,9 +328,8 @@ impl ImpactRecorder {
     }
 
     fn bands(&self) -> Vec<SpeedBand> {
-        NAMED_BANDS
-            .iter()
-            .chain(&self.spec.bands_ms)
+        self.band_list()
+            .into_iter()
             .map(|b| SpeedBand {
                 lo_ms: b[0],
                 hi_ms: b[1],
@@ -370,20 +431,8 @@ impl ImpactRecorder {
         let mut text = self.header();
         text.push('\n');
         for r in &self.rows {
-            text.push_str(&format!(
-                "{},{},{},{},{},{},{},{},{},{},{}",
-                r.time_s,
-                r.beta_a,
-                r.beta_b,
-                (r.beta_a - r.beta_b).abs(),
-                r.ejecta_mass_kg,
-                r.displaced_mass_kg,
-                r.bound_mass_kg,
-                r.axis_ratio_ab,
-                r.removed_particles,
-                r.momentum_drift_rel,
-                r.energy_error_rel
-            ));
+            let scalars = r.scalars().map(|v| v.to_string());
+            text.push_str(&scalars.join(","));
             for c in &r.cones_deg {
                 text.push_str(&format!(",{c}"));
             }
@@ -408,37 +457,26 @@ impl ImpactRecorder {
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
             Err(e) => return Err(io(e)),
         };
-        let n_cones = NAMED_BANDS.len() + self.spec.bands_ms.len();
+        let n_scalars = SCALAR_COLUMNS.len();
+        let n_columns = n_scalars + self.band_list().len();
         let mut rows = Vec::new();
         for (k, line) in text.lines().enumerate().skip(1) {
             let v: Vec<f64> = line
                 .split(',')
                 .map(|s| s.trim().parse::<f64>().unwrap_or(f64::NAN))
                 .collect();
-            if v.len() != 11 + n_cones {
+            if v.len() != n_columns {
                 return Err(io(std::io::Error::other(format!(
-                    "line {}: {} columns, expected {}",
+                    "line {}: {} columns, expected {n_columns}",
                     k + 1,
                     v.len(),
-                    11 + n_cones
                 ))));
             }
-            if v[0] > up_to_s {
+            let row = Row::from_scalars(&v[..n_scalars], v[n_scalars..].to_vec());
+            if row.time_s > up_to_s {
                 break;
             }
-            rows.push(Row {
-                time_s: v[0],
-                beta_a: v[1],
-                beta_b: v[2],
-                ejecta_mass_kg: v[4],
-                displaced_mass_kg: v[5],
-                bound_mass_kg: v[6],
-                axis_ratio_ab: v[7],
-                removed_particles: v[8] as usize,
-                momentum_drift_rel: v[9],
-                energy_error_rel: v[10],
-                cones_deg: v[11..].to_vec(),
-            });
+            rows.push(row);
         }
         self.rows = rows;
         Ok(())

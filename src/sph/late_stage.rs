@@ -4,7 +4,8 @@
 //! set by the kilometre-per-second sound speed. At the switch time t_s every material with a
 //! solid EOS gets a soft linear law instead:
 //! 1. the deviatoric stress is scaled by G_new/G_old (keeps the elastic strain);
-//! 2. the EOS becomes P = K_new(ρ_s/ρ0 − 1) with no tension (ρ_limit = 1), i.e. a Murnaghan law
+//! 2. the EOS becomes P = K_new(ρ_s/ρ0 − 1) with no tension (`rho_limit` = 1, the published
+//!    default; 0 keeps tension for the strength model to limit), i.e. a Murnaghan law
 //!    with n = 1 and K_new = ρ0 c_new²; with P-α it acts on the matrix density αρ, giving the
 //!    published porous form (K_new/α)(αρ/ρ0 − 1); u is still integrated but no longer enters P;
 //! 3. the sound speed is √(K_new/ρ0) for solid and porous particles alike;
@@ -26,6 +27,16 @@ pub struct LateStage {
     pub switch_time_s: f64,
     /// Reduced sound speed c_new (m/s); K_new = ρ0 c_new² per material.
     pub sound_speed_ms: f64,
+    /// P = 0 where ρ_s/ρ0 < `rho_limit` (physics.md §8). 1, the published default, allows no
+    /// tension after the switch; 0 keeps the tensile branch, so that tension is bounded only
+    /// by each strength model's own tension limit (Drucker–Prager: −Y0; Collins: −Y0_d when
+    /// damaged).
+    #[serde(default = "no_tension")]
+    pub rho_limit: f64,
+}
+
+fn no_tension() -> f64 {
+    1.0
 }
 
 /// Invalid late-stage settings.
@@ -44,7 +55,7 @@ pub enum LateStageError {
 }
 
 impl LateStage {
-    /// Checks t_s ≥ 0 and c_new > 0 (finite).
+    /// Checks t_s ≥ 0, c_new > 0 (finite) and 0 ≤ ρ_limit ≤ 1.
     pub fn validate(&self) -> Result<(), LateStageError> {
         if !(self.switch_time_s.is_finite() && self.switch_time_s >= 0.0) {
             return Err(LateStageError::Invalid {
@@ -58,6 +69,13 @@ impl LateStage {
                 key: "sound_speed_ms",
                 value: self.sound_speed_ms,
                 requirement: "must be finite and > 0",
+            });
+        }
+        if !(0.0..=1.0).contains(&self.rho_limit) {
+            return Err(LateStageError::Invalid {
+                key: "rho_limit",
+                value: self.rho_limit,
+                requirement: "must be in [0, 1]",
             });
         }
         Ok(())
@@ -88,7 +106,7 @@ impl LateStage {
                 rho0_kgm3: rho0,
                 k0_pa: k_new,
                 n: 1.0,
-                rho_limit: 1.0,
+                rho_limit: self.rho_limit,
             });
             if let Some(Some(solid)) = sim.solids.get_mut(m)
                 && solid.shear_modulus_pa > 0.0
@@ -146,6 +164,7 @@ mod tests {
         let bad = LateStage {
             switch_time_s: -1.0,
             sound_speed_ms: 10.0,
+            rho_limit: 1.0,
         };
         assert!(
             bad.validate()
@@ -156,12 +175,24 @@ mod tests {
         let bad = LateStage {
             switch_time_s: 1.0,
             sound_speed_ms: 0.0,
+            rho_limit: 1.0,
         };
         assert!(
             bad.validate()
                 .unwrap_err()
                 .to_string()
                 .contains("sound_speed_ms")
+        );
+        let bad = LateStage {
+            switch_time_s: 1.0,
+            sound_speed_ms: 10.0,
+            rho_limit: 1.5,
+        };
+        assert!(
+            bad.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("rho_limit")
         );
     }
 
@@ -192,6 +223,7 @@ mod tests {
         let ls = LateStage {
             switch_time_s: 0.0,
             sound_speed_ms: 17.0,
+            rho_limit: 1.0,
         };
         ls.switch(&mut sim).unwrap();
         let rho0 = Tillotson::basalt().rho0_kgm3;
