@@ -6,13 +6,17 @@
 //! `cone_LO_HI_deg` column per band, where an edge is `esc` (from the local escape speed), `inf`,
 //! or a number with `p` for the decimal point (`0p1` = 0.1). The first three cone columns are the
 //! bands of the named summary outputs `cone_angle_deg`, `cone_angle_0p1_1mps_deg` and
-//! `cone_angle_1_10mps_deg`, in that order; the rest are the scenario's own band list.
+//! `cone_angle_1_10mps_deg`, in that order; the rest are the scenario's other bands.
 
 use std::path::Path;
 
 use anyhow::{Context, Result, anyhow, bail};
 use plotters::coord::Shift;
+use plotters::coord::ranged1d::ValueFormatter;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
+
+use super::plot_err;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::invert::obsfile::ObsFile;
@@ -223,10 +227,6 @@ pub fn cone_figure(
     super::commit_png(&tmp, path, drawn)
 }
 
-fn plot_err<E: std::fmt::Debug>(e: E) -> anyhow::Error {
-    anyhow!("plotting failed: {e:?}")
-}
-
 /// Where a band's bar starts and ends and where its point sits on the speed axis.
 struct Placed {
     lo: f64,
@@ -356,15 +356,10 @@ fn draw_bands(
         .y_label_area_size(60)
         .build_cartesian_2d((axis.min..axis.max).log_scale(), 0.0..180.0)
         .map_err(plot_err)?;
-    chart
-        .configure_mesh()
-        .max_light_lines(0)
-        .x_desc("ejecta speed |v − v_cm| (m/s), log axis; bar = band")
-        .y_desc("cone opening angle (°)")
-        .x_label_formatter(&|v| super::tick_label(*v, 3, 1e-3, 1e5))
-        .y_label_formatter(&|v| format!("{v:.0}"))
-        .draw()
-        .map_err(plot_err)?;
+    angle_mesh(
+        &mut chart,
+        "ejecta speed |v − v_cm| (m/s), log axis; bar = band",
+    )?;
     for (k, o) in observed.iter().enumerate() {
         let c = OBS_COLOURS[k % OBS_COLOURS.len()];
         let p = axis.place(&o.band);
@@ -451,15 +446,29 @@ fn draw_bands(
             .map_err(plot_err)?;
     }
     if drawn > 0 || !observed.is_empty() {
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK.mix(0.5))
-            .label_font(("sans-serif", 13))
-            .draw()
-            .map_err(plot_err)?;
+        super::draw_legend(&mut chart, SeriesLabelPosition::LowerRight)?;
     }
+    Ok(())
+}
+
+/// The grid and axis labels of both panels: an opening-angle y axis against `x_desc`.
+fn angle_mesh<X, DB>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<X, RangedCoordf64>>,
+    x_desc: &str,
+) -> Result<()>
+where
+    DB: DrawingBackend,
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    chart
+        .configure_mesh()
+        .max_light_lines(0)
+        .x_desc(x_desc)
+        .y_desc("cone opening angle (°)")
+        .x_label_formatter(&|v| super::tick_label(*v, 3, 1e-3, 1e5))
+        .y_label_formatter(&|v| format!("{v:.0}"))
+        .draw()
+        .map_err(plot_err)?;
     Ok(())
 }
 
@@ -480,15 +489,7 @@ fn draw_history(area: &DrawingArea<BitMapBackend, Shift>, series: &ConeSeries) -
         .y_label_area_size(60)
         .build_cartesian_2d(t0..t1, 0.0..180.0)
         .map_err(plot_err)?;
-    chart
-        .configure_mesh()
-        .max_light_lines(0)
-        .x_desc("time (s)")
-        .y_desc("cone opening angle (°)")
-        .x_label_formatter(&|v| super::tick_label(*v, 3, 1e-3, 1e5))
-        .y_label_formatter(&|v| format!("{v:.0}"))
-        .draw()
-        .map_err(plot_err)?;
+    angle_mesh(&mut chart, "time (s)")?;
     let mut any = false;
     for k in 0..series.bands.len().min(NAMED_QUANTITIES.len()) {
         let c = BAND_COLOURS[k];
@@ -528,14 +529,7 @@ fn draw_history(area: &DrawingArea<BitMapBackend, Shift>, series: &ConeSeries) -
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], c.stroke_width(2)));
     }
     if any {
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK.mix(0.5))
-            .label_font(("sans-serif", 13))
-            .draw()
-            .map_err(plot_err)?;
+        super::draw_legend(&mut chart, SeriesLabelPosition::LowerRight)?;
     } else {
         chart
             .draw_series(std::iter::once(Text::new(

@@ -6,6 +6,8 @@ use anyhow::{Context, Result, anyhow};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+use super::plot_err;
+
 /// One output's leave-one-out results, in the output's original units.
 pub struct LooPanel<'a> {
     /// Output name (axis title).
@@ -45,10 +47,6 @@ pub fn loo_figure(path: &Path, panels: &[LooPanel]) -> Result<()> {
     root.present()
         .with_context(|| format!("cannot write {}", path.display()))?;
     Ok(())
-}
-
-fn plot_err<E: std::fmt::Debug>(e: E) -> anyhow::Error {
-    anyhow!("plotting failed: {e:?}")
 }
 
 fn draw_panel(area: &DrawingArea<BitMapBackend, Shift>, p: &LooPanel) -> Result<()> {

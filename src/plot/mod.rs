@@ -8,6 +8,34 @@ pub mod slice;
 
 use std::path::{Path, PathBuf};
 
+use plotters::chart::{ChartContext, SeriesLabelPosition};
+use plotters::coord::CoordTranslate;
+use plotters::prelude::{BLACK, Color, DrawingBackend, WHITE};
+
+/// A plotters error as an `anyhow` error.
+pub(crate) fn plot_err<E: std::fmt::Debug>(e: E) -> anyhow::Error {
+    anyhow::anyhow!("plotting failed: {e:?}")
+}
+
+/// The legend box of the run figures: series labels at `position` on a light background.
+pub(crate) fn draw_legend<'a, DB, CT>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    position: SeriesLabelPosition,
+) -> anyhow::Result<()>
+where
+    DB: DrawingBackend + 'a,
+    CT: CoordTranslate,
+{
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.5))
+        .label_font(("sans-serif", 13))
+        .draw()
+        .map_err(plot_err)
+}
+
 /// The temporary file a figure is drawn to before the rename onto `path`; it keeps the `.png`
 /// extension, from which plotters picks the encoder.
 pub(crate) fn temp_png(path: &Path) -> PathBuf {

@@ -14,6 +14,8 @@ use anyhow::{Context, Result, anyhow, bail};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+use super::plot_err;
+
 use crate::impact::INITIAL_POSITION_FIELDS;
 use crate::sph::particles::REMOVED_FIELD;
 
@@ -278,10 +280,6 @@ pub fn slice_figure(path: &Path, input: &SliceInput) -> Result<SliceStats> {
     Ok(stats)
 }
 
-fn plot_err<E: std::fmt::Debug>(e: E) -> anyhow::Error {
-    anyhow!("plotting failed: {e:?}")
-}
-
 fn draw(path: &Path, input: &SliceInput, stats: &mut SliceStats) -> Result<()> {
     let root = BitMapBackend::new(path, SLICE_FIGURE_SIZE).into_drawing_area();
     root.fill(&WHITE).map_err(plot_err)?;
@@ -462,14 +460,7 @@ fn draw_panel(
     if let Some(m) = input.impact {
         draw_impact(&mut chart, plane, &m, hu.min(hv))?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.5))
-        .label_font(("sans-serif", 13))
-        .draw()
-        .map_err(plot_err)?;
+    super::draw_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
     Ok(())
 }
 
