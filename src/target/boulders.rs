@@ -23,7 +23,7 @@ use std::collections::HashMap;
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 
-use super::TargetError;
+use super::{BoulderFreeZone, TargetError};
 use super::ellipsoid::{Ellipsoid, Lattice};
 
 /// Consecutive placement failures after which the requested fraction is deemed unreachable.
@@ -156,7 +156,8 @@ impl CentreGrid {
 }
 
 /// Packs boulders into the lattice-filled ellipsoid until `fraction` (0–0.5) of its particles
-/// belong to boulders (see the module docs). Deterministic for a given `seed`.
+/// belong to boulders (see the module docs), none intersecting `free_zone`. Deterministic for a
+/// given `seed`.
 pub fn pack(
     e: &Ellipsoid,
     lattice: &Lattice,
@@ -164,6 +165,7 @@ pub fn pack(
     fraction: f64,
     seed: u64,
     max_attempts: usize,
+    free_zone: Option<&BoulderFreeZone>,
 ) -> Result<Packing, TargetError> {
     sfd.validate()?;
     if !(fraction.is_finite() && (0.0..=0.5).contains(&fraction)) {
@@ -210,6 +212,12 @@ pub fn pack(
             ];
             if !e.contains(x) || grid.overlaps(&boulders, x, d) {
                 continue;
+            }
+            if let Some(z) = free_zone {
+                let r2: f64 = (0..3).map(|k| (x[k] - z.centre_m[k]).powi(2)).sum();
+                if r2 < (z.radius_m + 0.5 * d).powi(2) {
+                    continue;
+                }
             }
             let members = lattice.points_in_sphere(x, 0.5 * d);
             if members.is_empty() {

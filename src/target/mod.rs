@@ -99,6 +99,24 @@ pub struct TargetSpec {
     pub max_attempts_per_boulder: usize,
     /// Least D_min / s (physics.md §9: ~3 spacings to resolve a boulder).
     pub min_boulder_spacings: f64,
+    /// A sphere no boulder may intersect, e.g. about the impact point (none by default).
+    #[serde(default)]
+    pub boulder_free_zone: Option<BoulderFreeZone>,
+}
+
+/// A sphere kept free of boulders (`[initial.target.boulder_free_zone]`).
+///
+/// A sub-resolution projectile represented by its coupling into matrix material
+/// (`impact::projectile`) cannot also model a hit on an explicit boulder, so an impact
+/// scenario can keep the impact site in matrix, as DART's was (between boulders; Daly et al.
+/// 2023).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoulderFreeZone {
+    /// Centre of the sphere (m), in the target's frame.
+    pub centre_m: [f64; 3],
+    /// Radius (m).
+    pub radius_m: f64,
 }
 
 /// File layout of `data/dimorphos.toml`: the spec under `[target]`.
@@ -165,6 +183,21 @@ impl TargetSpec {
                     key,
                     value,
                     requirement,
+                });
+            }
+        }
+        if let Some(z) = &self.boulder_free_zone {
+            let bad = z
+                .centre_m
+                .iter()
+                .chain([&z.radius_m])
+                .find(|v| !v.is_finite())
+                .or((z.radius_m < 0.0).then_some(&z.radius_m));
+            if let Some(&value) = bad {
+                return Err(TargetError::Invalid {
+                    key: "boulder_free_zone",
+                    value,
+                    requirement: "centre_m and radius_m must be finite, radius_m >= 0",
                 });
             }
         }
@@ -236,6 +269,7 @@ pub fn build(spec: &TargetSpec) -> Result<Target, TargetError> {
         spec.boulder_volume_fraction,
         spec.seed,
         spec.max_attempts_per_boulder,
+        spec.boulder_free_zone.as_ref(),
     )?;
     let rho = [
         spec.grain_density_kgm3 * (1.0 - spec.matrix_porosity),
@@ -291,7 +325,59 @@ mod tests {
             seed,
             max_attempts_per_boulder: 2000,
             min_boulder_spacings: 3.0,
+            boulder_free_zone: None,
         }
+    }
+
+    #[test]
+    fn the_boulder_free_zone_stays_matrix() {
+        let mut spec = small(0.4, 3);
+        let zone = BoulderFreeZone {
+            centre_m: [0.0, 0.0, 20.0],
+            radius_m: 6.0,
+        };
+        spec.boulder_free_zone = Some(zone);
+        let t = build(&spec).unwrap();
+        assert!((t.boulder_volume_fraction - 0.4).abs() < 1e-3);
+        for b in &t.boulders {
+            let r = (0..3)
+                .map(|k| (b.centre_m[k] - zone.centre_m[k]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            assert!(r >= zone.radius_m + 0.5 * b.diameter_m, "{b:?}");
+        }
+        let inside = |p: &[f64; 3]| {
+            (0..3).map(|k| (p[k] - zone.centre_m[k]).powi(2)).sum::<f64>() < 36.0
+        };
+        let n = t.positions_m.iter().filter(|p| inside(p)).count();
+        assert!(n > 100, "{n} particles in the zone");
+        assert!(
+            t.positions_m
+                .iter()
+                .zip(&t.material)
+                .all(|(p, &m)| !inside(p) || m == MATRIX)
+        );
+        // Without the zone the same seed puts boulders there (so the test can fail).
+        spec.boulder_free_zone = None;
+        let t = build(&spec).unwrap();
+        assert!(
+            t.positions_m
+                .iter()
+                .zip(&t.material)
+                .any(|(p, &m)| inside(p) && m == BOULDER)
+        );
+        // A bad zone names the key.
+        spec.boulder_free_zone = Some(BoulderFreeZone {
+            centre_m: [0.0, 0.0, f64::NAN],
+            radius_m: 1.0,
+        });
+        assert!(matches!(
+            spec.validate(),
+            Err(TargetError::Invalid {
+                key: "boulder_free_zone",
+                ..
+            })
+        ));
     }
 
     #[test]
