@@ -148,6 +148,20 @@ fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
         .unwrap_or_else(|| "unknown panic".into())
 }
 
+/// Removes `path` with `remove` (a file or a folder); a path that is not there is fine.
+fn remove_if_present(
+    path: &Path,
+    remove: fn(&Path) -> std::io::Result<()>,
+) -> Result<(), CampaignError> {
+    match remove(path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(CampaignError::Write {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        }),
+        _ => Ok(()),
+    }
+}
+
 /// Runs (or resumes) run `index` of a planned campaign with `threads` worker threads, unless
 /// it has finished, or has failed and `retry_failed` is false. A failure of the run itself is
 /// recorded in `status.toml` and returned as [`Outcome::Failed`]; an `Err` means the campaign
@@ -176,16 +190,7 @@ pub fn run_one(
             // A retry starts from t = 0: resuming from the checkpoint just before the failure
             // would repeat it bit for bit, and a retry is asked for after a change of code or
             // settings, which must then apply to the whole run.
-            let checkpoints = dir.join(CHECKPOINT_DIR);
-            match std::fs::remove_dir_all(&checkpoints) {
-                Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
-                    return Err(CampaignError::Write {
-                        path: checkpoints,
-                        message: e.to_string(),
-                    });
-                }
-                _ => {}
-            }
+            remove_if_present(&dir.join(CHECKPOINT_DIR), |p| std::fs::remove_dir_all(p))?;
         }
         RunState::Corrupt(_) => {
             // Kept for inspection; the rerun writes a fresh summary.
@@ -218,16 +223,7 @@ pub fn run_one(
     }));
     let error = match result {
         Ok(Ok(report)) => {
-            let status = dir.join(STATUS_FILE);
-            match std::fs::remove_file(&status) {
-                Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
-                    return Err(CampaignError::Write {
-                        path: status,
-                        message: e.to_string(),
-                    });
-                }
-                _ => {}
-            }
+            remove_if_present(&dir.join(STATUS_FILE), |p| std::fs::remove_file(p))?;
             // A wrong output key path would otherwise surface only at `collect`, after the whole
             // campaign: check it against the first summary there is.
             if let SummaryFile::Report(s) = read_summary(&dir) {

@@ -161,39 +161,20 @@ mod tests {
 
     #[test]
     fn validation_names_the_key() {
-        let bad = LateStage {
-            switch_time_s: -1.0,
-            sound_speed_ms: 10.0,
-            rho_limit: 1.0,
-        };
-        assert!(
-            bad.validate()
-                .unwrap_err()
-                .to_string()
-                .contains("switch_time_s")
-        );
-        let bad = LateStage {
-            switch_time_s: 1.0,
-            sound_speed_ms: 0.0,
-            rho_limit: 1.0,
-        };
-        assert!(
-            bad.validate()
-                .unwrap_err()
-                .to_string()
-                .contains("sound_speed_ms")
-        );
-        let bad = LateStage {
-            switch_time_s: 1.0,
-            sound_speed_ms: 10.0,
-            rho_limit: 1.5,
-        };
-        assert!(
-            bad.validate()
-                .unwrap_err()
-                .to_string()
-                .contains("rho_limit")
-        );
+        let cases = [
+            (-1.0, 10.0, 1.0, "switch_time_s"),
+            (1.0, 0.0, 1.0, "sound_speed_ms"),
+            (1.0, 10.0, 1.5, "rho_limit"),
+        ];
+        for (switch_time_s, sound_speed_ms, rho_limit, key) in cases {
+            let bad = LateStage {
+                switch_time_s,
+                sound_speed_ms,
+                rho_limit,
+            };
+            let e = bad.validate().unwrap_err().to_string();
+            assert!(e.contains(key), "{e}");
+        }
     }
 
     #[test]

@@ -23,8 +23,8 @@ use std::collections::HashMap;
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 
-use super::{BoulderFreeZone, TargetError};
 use super::ellipsoid::{Ellipsoid, Lattice};
+use super::{BoulderFreeZone, TargetError};
 
 /// Consecutive placement failures after which the requested fraction is deemed unreachable.
 const MAX_CONSECUTIVE_FAILURES: usize = 100;

@@ -347,7 +347,10 @@ mod tests {
             assert!(r >= zone.radius_m + 0.5 * b.diameter_m, "{b:?}");
         }
         let inside = |p: &[f64; 3]| {
-            (0..3).map(|k| (p[k] - zone.centre_m[k]).powi(2)).sum::<f64>() < 36.0
+            (0..3)
+                .map(|k| (p[k] - zone.centre_m[k]).powi(2))
+                .sum::<f64>()
+                < 36.0
         };
         let n = t.positions_m.iter().filter(|p| inside(p)).count();
         assert!(n > 100, "{n} particles in the zone");
