@@ -7,39 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use common::{ejecta, fails, ok};
-
-/// A 1D shock tube with `particles_left` particles on the left, checkpointing every 25 steps.
-fn scenario(particles_left: usize) -> String {
-    format!(
-        r#"
-[run]
-dimension = 1
-end_time_s = 0.1
-
-[sph]
-density = "summation"
-target_neighbours = 8
-
-[output]
-format = "csv"
-checkpoint_every_steps = 25
-
-[materials.gas]
-eos = {{ type = "ideal-gas", gamma = 1.4 }}
-
-[[initial]]
-type = "shock-tube"
-material = "gas"
-x_min_m = -0.5
-x_interface_m = 0.5
-x_max_m = 1.5
-particles_left = {particles_left}
-left = {{ density_kgm3 = 1.0, internal_energy_jkg = 2.5 }}
-right = {{ density_kgm3 = 0.125, internal_energy_jkg = 2.0 }}
-"#
-    )
-}
+use common::{ejecta, fails, ok, shock_tube_scenario};
 
 fn campaign(runs: usize, seed: u64, design: &str) -> String {
     format!(
@@ -74,7 +42,11 @@ threads_per_run = 1
 /// A temp folder with `tube.toml` and `campaign.toml`.
 fn setup(particles_left: usize, runs: usize) -> tempfile::TempDir {
     let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("tube.toml"), scenario(particles_left)).unwrap();
+    std::fs::write(
+        dir.path().join("tube.toml"),
+        shock_tube_scenario(particles_left),
+    )
+    .unwrap();
     std::fs::write(
         dir.path().join("campaign.toml"),
         campaign(runs, 11, "maximin-lhs"),
@@ -582,7 +554,7 @@ fn real_keys_written_as_integers_are_parameters_and_settings_are_outputs() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     // `density_kgm3 = 1` is an integer literal for a real quantity: a valid parameter key.
-    let tube = scenario(60).replace("density_kgm3 = 1.0", "density_kgm3 = 1");
+    let tube = shock_tube_scenario(60).replace("density_kgm3 = 1.0", "density_kgm3 = 1");
     assert!(tube.contains("density_kgm3 = 1,"));
     std::fs::write(d.join("tube.toml"), tube).unwrap();
     let text = campaign(2, 3, "sobol").replace(

@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
-use common::{ejecta, ok};
+use common::{ejecta, ok, shock_tube_scenario};
 
 const SCRIPT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/.ci/slurm");
 
@@ -162,34 +162,6 @@ impl Drop for Slurm {
     }
 }
 
-/// A 1D shock tube, checkpointing every 25 steps (a few tenths of a second per run).
-const TUBE: &str = r#"
-[run]
-dimension = 1
-end_time_s = 0.1
-
-[sph]
-density = "summation"
-target_neighbours = 8
-
-[output]
-format = "csv"
-checkpoint_every_steps = 25
-
-[materials.gas]
-eos = { type = "ideal-gas", gamma = 1.4 }
-
-[[initial]]
-type = "shock-tube"
-material = "gas"
-x_min_m = -0.5
-x_interface_m = 0.5
-x_max_m = 1.5
-particles_left = 100
-left = { density_kgm3 = 1.0, internal_energy_jkg = 2.5 }
-right = { density_kgm3 = 0.125, internal_energy_jkg = 2.0 }
-"#;
-
 const CAMPAIGN: &str = r#"
 base_scenario = "tube.toml"
 seed = 5
@@ -262,7 +234,7 @@ fn a_slurm_job_array_resumes_after_a_cancelled_task_and_matches_a_local_run() {
 
     let work = tempfile::tempdir().unwrap();
     let w = work.path();
-    std::fs::write(w.join("tube.toml"), TUBE).unwrap();
+    std::fs::write(w.join("tube.toml"), shock_tube_scenario(100)).unwrap();
     std::fs::write(w.join("campaign.toml"), CAMPAIGN).unwrap();
     for dir in ["local", "cluster"] {
         ok(&ejecta(

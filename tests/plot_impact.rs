@@ -7,7 +7,7 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
-use common::{ejecta, fails};
+use common::{ejecta, fails, png_size};
 use ejecta::plot::slice::{ImpactMarker, SliceInput, read_particles, slice_figure};
 
 const SPACING_M: f64 = 4.0;
@@ -104,20 +104,6 @@ fn run_dir(initial: bool) -> (tempfile::TempDir, PathBuf) {
     fs::write(run.join("summary.toml"), SUMMARY).unwrap();
     fs::write(run.join("diagnostics.csv"), DIAGNOSTICS).unwrap();
     (tmp, run)
-}
-
-/// Width and height from a PNG's IHDR chunk.
-fn png_size(path: &Path) -> (u32, u32) {
-    let b = fs::read(path).unwrap();
-    assert_eq!(
-        &b[..8],
-        b"\x89PNG\r\n\x1a\n",
-        "{} is not a PNG",
-        path.display()
-    );
-    assert!(b.len() > 10_000, "{} is nearly empty", path.display());
-    let be = |o: usize| u32::from_be_bytes([b[o], b[o + 1], b[o + 2], b[o + 3]]);
-    (be(16), be(20))
 }
 
 fn stderr_ok(out: &Output) -> String {

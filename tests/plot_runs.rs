@@ -7,7 +7,7 @@ use std::fmt::Write as _;
 use std::fs;
 use std::path::{Path, PathBuf};
 
-use common::{ejecta, fails};
+use common::{ejecta, fails, png_size};
 use ejecta::invert::obsfile::ObsFile;
 use ejecta::plot::runs::{ChengBand, FIGURE_SIZE, RunTable, RunsColumns, select_points};
 
@@ -44,20 +44,6 @@ fn setup() -> (tempfile::TempDir, PathBuf) {
     let path = tmp.path().join("table.csv");
     fs::write(&path, table()).unwrap();
     (tmp, path)
-}
-
-/// Width and height from a PNG's IHDR chunk.
-fn png_size(path: &Path) -> (u32, u32) {
-    let b = fs::read(path).unwrap();
-    assert_eq!(
-        &b[..8],
-        b"\x89PNG\r\n\x1a\n",
-        "{} is not a PNG",
-        path.display()
-    );
-    assert!(b.len() > 10_000, "{} is nearly empty", path.display());
-    let be = |o: usize| u32::from_be_bytes([b[o], b[o + 1], b[o + 2], b[o + 3]]);
-    (be(16), be(20))
 }
 
 fn s(p: &Path) -> &str {

@@ -149,3 +149,50 @@ pub fn last_snapshot(out: &Path) -> (PathBuf, Vec<u8>) {
     let bytes = std::fs::read(&last).unwrap();
     (last, bytes)
 }
+
+/// A 1D shock-tube scenario with `particles_left` particles on the left, checkpointing every 25
+/// steps (a few tenths of a second per run): the campaign tests' base scenario.
+pub fn shock_tube_scenario(particles_left: usize) -> String {
+    format!(
+        r#"
+[run]
+dimension = 1
+end_time_s = 0.1
+
+[sph]
+density = "summation"
+target_neighbours = 8
+
+[output]
+format = "csv"
+checkpoint_every_steps = 25
+
+[materials.gas]
+eos = {{ type = "ideal-gas", gamma = 1.4 }}
+
+[[initial]]
+type = "shock-tube"
+material = "gas"
+x_min_m = -0.5
+x_interface_m = 0.5
+x_max_m = 1.5
+particles_left = {particles_left}
+left = {{ density_kgm3 = 1.0, internal_energy_jkg = 2.5 }}
+right = {{ density_kgm3 = 0.125, internal_energy_jkg = 2.0 }}
+"#
+    )
+}
+
+/// Width and height from a PNG's IHDR chunk.
+pub fn png_size(path: &Path) -> (u32, u32) {
+    let b = std::fs::read(path).unwrap();
+    assert_eq!(
+        &b[..8],
+        b"\x89PNG\r\n\x1a\n",
+        "{} is not a PNG",
+        path.display()
+    );
+    assert!(b.len() > 10_000, "{} is nearly empty", path.display());
+    let be = |o: usize| u32::from_be_bytes([b[o], b[o + 1], b[o + 2], b[o + 3]]);
+    (be(16), be(20))
+}
