@@ -272,9 +272,14 @@ pub fn ejected_mass_kg(p: &ParticleView, c: &Classification) -> f64 {
         .fold(0.0, |acc, i| acc + p.mass_kg[i])
 }
 
-/// Mass (kg) of bound particles that moved more than `threshold_m` from their initial
-/// positions (`initial_position_m[i]` is particle i's position before the impact); escaping
-/// particles are not counted (they are ejected mass).
+/// Mass (kg) of bound particles that moved more than `threshold_m` relative to the bound body
+/// (`initial_position_m[i]` is particle i's position before the impact); escaping particles are
+/// not counted (they are ejected mass).
+///
+/// The displacement is (x − x0) − (c − c0), with c the bound particles' centre of mass now and c0
+/// the same particles' centre before the impact: the impact moves the whole body (≈ 3 mm/s × 1 h
+/// ≈ 10 m for DART), which is not cratering, and taking c0 over all particles would instead shift
+/// every bound particle by the change of centre caused by losing the ejecta from one side.
 pub fn displaced_mass_kg(
     p: &ParticleView,
     c: &Classification,
@@ -283,14 +288,30 @@ pub fn displaced_mass_kg(
 ) -> Result<f64, DiagnosticsError> {
     check_len("initial_position_m", p.len(), initial_position_m.len())?;
     check_value("threshold_m", threshold_m, threshold_m > 0.0, "must be > 0")?;
-    let mut m = 0.0;
-    for (i, x0) in initial_position_m.iter().enumerate() {
+    for x0 in initial_position_m {
         for &c0 in x0 {
             check_value("initial_position_m", c0, true, "must be finite")?;
         }
-        let x = p.position_m[i];
-        let d = (0..3).map(|k| (x[k] - x0[k]).powi(2)).sum::<f64>().sqrt();
-        if !c.escaping[i] && d > threshold_m {
+    }
+    let bound: Vec<usize> = (0..p.len()).filter(|&i| !c.escaping[i]).collect();
+    let m_bound: f64 = bound.iter().map(|&i| p.mass_kg[i]).sum();
+    if m_bound <= 0.0 {
+        return Ok(0.0);
+    }
+    let mut shift = [0.0; 3];
+    for &i in &bound {
+        for (k, s) in shift.iter_mut().enumerate() {
+            *s += p.mass_kg[i] * (p.position_m[i][k] - initial_position_m[i][k]) / m_bound;
+        }
+    }
+    let mut m = 0.0;
+    for &i in &bound {
+        let (x, x0) = (p.position_m[i], initial_position_m[i]);
+        let d = (0..3)
+            .map(|k| (x[k] - x0[k] - shift[k]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        if d > threshold_m {
             m += p.mass_kg[i];
         }
     }
@@ -441,6 +462,14 @@ mod tests {
         let c = classify(&p, &s).unwrap();
         assert_eq!(displaced_mass_kg(&p, &c, &x0, 1.0).unwrap(), 1.0);
         assert!(displaced_mass_kg(&p, &c, &x0[1..], 1.0).is_err());
+        // Relative to the body: a rigid translation displaces nothing.
+        let moved: Vec<[f64; 3]> = x.iter().map(|q| [q[0] + 5.0, q[1], q[2] - 3.0]).collect();
+        let p = ParticleView {
+            position_m: &moved,
+            velocity_ms: &v,
+            mass_kg: &m,
+        };
+        assert_eq!(displaced_mass_kg(&p, &c, &x0, 1.0).unwrap(), 1.0);
         let spacing = mean_spacing_m(&[8.0, 8.0], &[1.0, 1.0]).unwrap();
         assert!((spacing - 2.0).abs() < 1e-12);
     }

@@ -358,25 +358,10 @@ impl ImpactRecorder {
             bands: self.bands(),
         };
         let d = evaluate(&view, &settings, None).map_err(err)?;
-        // Displacement relative to the body: the impact moves the whole bound body by
-        // Δv·t (≈ 3 mm/s × 1 h ≈ 10 m for DART, more than a spacing), which is not cratering.
+        // Relative to the bound body (see `displaced_mass_kg`).
         let displaced = match initial_positions(p) {
             Some(x0) => {
-                let m_all: f64 = p.mass_kg.iter().sum();
-                let mut c0 = [0.0; 3];
-                for (x, m) in x0.iter().zip(&p.mass_kg) {
-                    for (c, xk) in c0.iter_mut().zip(x) {
-                        *c += m * xk / m_all;
-                    }
-                }
-                let shift: [f64; 3] =
-                    std::array::from_fn(|k| d.classification.bound_centre_m[k] - c0[k]);
-                let moved: Vec<[f64; 3]> = x0
-                    .iter()
-                    .map(|x| std::array::from_fn(|k| x[k] + shift[k]))
-                    .collect();
-                displaced_mass_kg(&view, &d.classification, &moved, self.threshold_m)
-                    .map_err(err)?
+                displaced_mass_kg(&view, &d.classification, &x0, self.threshold_m).map_err(err)?
             }
             None => 0.0,
         };

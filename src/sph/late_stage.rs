@@ -11,7 +11,8 @@
 //! 3. the sound speed is √(K_new/ρ0) for solid and porous particles alike;
 //! 4. G_new = 3K_new(1 − 2ν)/(2(1 + ν)) with the material's Poisson ratio ν (from K_old, G_old);
 //! 5. strength parameters, gravity and viscosity stay as they are;
-//! 6. compaction is frozen explicitly (a choice of physics.md §8): α keeps its value.
+//! 6. compaction is frozen explicitly (a choice of physics.md §8): α keeps its value, unless
+//!    `compaction = true` keeps the crush curve acting on the soft law's pressure.
 //!
 //! The switch is a change of the run's model tables plus the one-off stress scaling; on a
 //! resume after t_s only the tables are switched again ([`LateStage::apply_tables`]).
@@ -33,6 +34,12 @@ pub struct LateStage {
     /// damaged).
     #[serde(default = "no_tension")]
     pub rho_limit: f64,
+    /// Keep P-α compaction on after the switch (the crush curve acting on the soft law's
+    /// pressure). Off by default: α is frozen (physics.md §8, a choice). On is meant for a
+    /// late stage that starts before the shock has been absorbed (the coarse DART preset starts
+    /// at t = 0), where compaction is what dissipates the impact's energy in a porous target.
+    #[serde(default)]
+    pub compaction: bool,
 }
 
 fn no_tension() -> f64 {
@@ -118,10 +125,12 @@ impl LateStage {
                 factors[m] = g_new / g_old;
             }
             if let Some(Some(pa)) = sim.porosity.get_mut(m) {
-                // α_crush = α0 for every finite P: α = min(α_old, α0) = α_old (frozen); the
-                // interpolated porous speed then returns the matrix value √(K_new/ρ0).
-                pa.elastic_limit_pa = f64::INFINITY;
-                pa.full_compaction_pa = f64::INFINITY;
+                if !self.compaction {
+                    // α_crush = α0 for every finite P: α = min(α_old, α0) = α_old (frozen).
+                    pa.elastic_limit_pa = f64::INFINITY;
+                    pa.full_compaction_pa = f64::INFINITY;
+                }
+                // The interpolated porous speed then returns the matrix value √(K_new/ρ0).
                 pa.porous_sound_speed_ms = self.sound_speed_ms;
             }
         }
@@ -171,6 +180,7 @@ mod tests {
                 switch_time_s,
                 sound_speed_ms,
                 rho_limit,
+                compaction: false,
             };
             let e = bad.validate().unwrap_err().to_string();
             assert!(e.contains(key), "{e}");
@@ -205,6 +215,7 @@ mod tests {
             switch_time_s: 0.0,
             sound_speed_ms: 17.0,
             rho_limit: 1.0,
+            compaction: false,
         };
         ls.switch(&mut sim).unwrap();
         let rho0 = Tillotson::basalt().rho0_kgm3;
