@@ -187,8 +187,7 @@ mod tests {
         }
     }
 
-    #[test]
-    fn switch_gives_the_linear_law_without_tension() {
+    fn rock_sim() -> Simulation {
         let mut p = Particles::default();
         for i in 0..8 {
             let x = [(i % 2) as f64, ((i / 2) % 2) as f64, (i / 4) as f64];
@@ -210,7 +209,12 @@ mod tests {
             h_min_m: 0.1,
             h_max_m: 10.0,
         };
-        let mut sim = Simulation::new(p, vec![mat], config).unwrap();
+        Simulation::new(p, vec![mat], config).unwrap()
+    }
+
+    #[test]
+    fn switch_gives_the_linear_law_without_tension() {
+        let mut sim = rock_sim();
         let ls = LateStage {
             switch_time_s: 0.0,
             sound_speed_ms: 17.0,
@@ -232,5 +236,44 @@ mod tests {
                 .iter()
                 .all(|&c| (c - 17.0).abs() < 1e-12)
         );
+    }
+
+    #[test]
+    fn compaction_is_frozen_unless_asked_for() {
+        use crate::sph::porosity::{CrushCurve, PAlpha};
+        let pa = PAlpha {
+            alpha0: 1.8,
+            elastic_limit_pa: 1e3,
+            full_compaction_pa: 1e7,
+            crush_curve: CrushCurve::Quadratic,
+            porous_sound_speed_ms: 1000.0,
+        };
+        for compaction in [false, true] {
+            let mut sim = rock_sim();
+            sim.porosity = vec![Some(pa)];
+            let ls = LateStage {
+                switch_time_s: 0.0,
+                sound_speed_ms: 30.0,
+                rho_limit: 0.0,
+                compaction,
+            };
+            ls.apply_tables(&mut sim);
+            let after = sim.porosity[0].unwrap();
+            assert_eq!(after.porous_sound_speed_ms, 30.0);
+            if compaction {
+                assert_eq!(after.elastic_limit_pa, 1e3);
+                assert_eq!(after.full_compaction_pa, 1e7);
+            } else {
+                assert!(after.elastic_limit_pa.is_infinite());
+                assert!(after.full_compaction_pa.is_infinite());
+            }
+            // rho_limit = 0 keeps the tensile branch.
+            let rho0 = Tillotson::basalt().rho0_kgm3;
+            let p = sim.materials[0]
+                .eos
+                .pressure_sound_speed(0.99 * rho0, 0.0)
+                .0;
+            assert!(p < 0.0, "{p}");
+        }
     }
 }
