@@ -345,3 +345,48 @@ fn shipped_dart_file_parses_and_names_the_missing_surrogate() {
     assert!(err.contains("surrogates/dart.json does not exist"), "{err}");
     assert!(err.contains("ejecta train"), "{err}");
 }
+
+#[test]
+fn shipped_dart_inversion_runs_end_to_end() {
+    // `ejecta invert --obs data/dart.toml` with the shipped surrogate (data/surrogates/dart.json,
+    // trained on the coarse DART campaign), shortened: it must run and give a posterior over every
+    // prior parameter, with β ≥ 1.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("dart");
+    let out_s = out.to_str().unwrap();
+    ok(&ejecta(
+        root,
+        &[
+            "invert",
+            "--obs",
+            "data/dart.toml",
+            "--out",
+            out_s,
+            "--steps",
+            "400",
+            "--quiet",
+        ],
+    ));
+    let summary: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let quantities = summary["quantities"].as_array().unwrap();
+    let median = |name: &str| {
+        quantities
+            .iter()
+            .find(|q| q["name"] == name)
+            .and_then(|q| q["median"].as_f64())
+            .unwrap_or_else(|| panic!("no median of {name}"))
+    };
+    for p in [
+        "cohesion_pa",
+        "friction",
+        "porosity",
+        "boulder_fraction",
+        "grain_density_kgm3",
+    ] {
+        assert!(median(p).is_finite(), "{p}");
+    }
+    assert!(median("beta") >= 1.0);
+    assert!(out.join("corner.png").exists());
+}
