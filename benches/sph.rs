@@ -4,6 +4,10 @@
 //!
 //! `cargo bench --bench sph` (add `-- --quick` for a fast look). Criterion reports the
 //! throughput as elements/s = particle-steps/s. Set `SPH_BENCH_1E6=1` to include N = 1e6.
+//!
+//! The `solid_step` group times the full solid-physics step (deviatoric stress, Drucker–Prager
+//! and Collins strength, P-α porosity, Grady–Kipp fracture) on N ≈ 1e5: a block of the
+//! `regolith-matrix` library material hitting a block of `boulder-rock` at 20 m/s.
 
 use std::hint::black_box;
 
@@ -17,6 +21,7 @@ use ejecta::sph::kernel::{Kernel, KernelKind};
 use ejecta::sph::material_table::SphMaterial;
 use ejecta::sph::neighbours::find_neighbours;
 use ejecta::sph::particles::Particles;
+use ejecta::sph::scenario::Scenario;
 
 fn lattice(side: usize) -> Simulation {
     let dx = 1.0 / side as f64;
@@ -118,9 +123,85 @@ fn bench_neighbours(c: &mut Criterion) {
     group.finish();
 }
 
+/// Two blocks of 46 × 46 × 23 particles (spacing 1 m): porous granular matrix moving at
+/// +10 m/s in z onto intact boulder rock moving at −10 m/s.
+const SOLID_BLOCKS: &str = r#"
+[run]
+dimension = 3
+end_time_s = 1.0
+
+[materials.matrix]
+library = "regolith-matrix"
+
+[materials.rock]
+library = "boulder-rock"
+
+[[initial]]
+type = "lattice"
+material = "matrix"
+region = { shape = "box", min_m = [0, 0, 0], max_m = [46, 46, 23] }
+spacing_m = 1.0
+density_kgm3 = 2100.0
+internal_energy_jkg = 0.0
+velocity_ms = [0, 0, 10]
+
+[[initial]]
+type = "lattice"
+material = "rock"
+region = { shape = "box", min_m = [0, 0, 23.2], max_m = [46, 46, 46.2] }
+spacing_m = 1.0
+density_kgm3 = 3150.0
+internal_energy_jkg = 0.0
+velocity_ms = [0, 0, -10]
+"#;
+
+/// The full solid-physics step at N ≈ 1e5, after 5 steps so the contact is loaded.
+fn bench_solid(c: &mut Criterion) {
+    let path = std::path::Path::new("solid-blocks.toml");
+    let scenario = Scenario::from_toml(SOLID_BLOCKS, path).expect("bench scenario parses");
+    let setup = scenario.build(path, path).expect("bench scenario builds");
+    assert!(
+        setup.solids.iter().all(Option::is_some),
+        "both materials are solids"
+    );
+    let mut sim = setup.into_simulation().expect("bench scenario starts");
+    assert!(
+        sim.has_porosity() && sim.fracture().is_some(),
+        "P-α and fracture are on"
+    );
+    for _ in 0..5 {
+        sim.advance(f64::INFINITY).expect("warm-up step");
+    }
+    let n = sim.particles.len();
+    let pairs = sim.derivatives().pair_count as f64 / n as f64;
+    eprintln!("solid N = {n}: {pairs:.1} neighbours per particle");
+    let mut group = c.benchmark_group("solid_step");
+    group.sample_size(10);
+    group.throughput(Throughput::Elements(n as u64));
+    for threads in [1usize, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("thread pool");
+        group.bench_with_input(
+            BenchmarkId::new(format!("{threads}-thread"), n),
+            &sim,
+            |b, sim| {
+                b.iter_batched_ref(
+                    || sim.clone(),
+                    |s| pool.install(|| black_box(s.advance(f64::INFINITY).map(|l| l.dt_s))),
+                    criterion::BatchSize::LargeInput,
+                )
+            },
+        );
+    }
+    group.finish();
+}
+
 fn main() {
     let mut c = Criterion::default().configure_from_args();
     bench(&mut c);
     bench_neighbours(&mut c);
+    bench_solid(&mut c);
     c.final_summary();
 }

@@ -1,6 +1,10 @@
 //! Sod shock tube (validation.md §1) against the exact Riemann solution.
 
+mod common;
+
 use std::path::Path;
+
+use common::sod_tube_blocks;
 
 use ejecta::sph::exact::RiemannSolution;
 use ejecta::sph::integrator::Simulation;
@@ -15,20 +19,8 @@ end_time_s = 0.2
 
 [sph]
 {extra}
-
-[materials.gas]
-eos = {{ type = "ideal-gas", gamma = 1.4 }}
-
-[[initial]]
-type = "shock-tube"
-material = "gas"
-x_min_m = -0.5
-x_interface_m = 0.5
-x_max_m = 1.5
-particles_left = {particles_left}
-left = {{ density_kgm3 = 1.0, internal_energy_jkg = 2.5 }}
-right = {{ density_kgm3 = 0.125, internal_energy_jkg = 2.0 }}
-"#
+{}"#,
+        sod_tube_blocks(particles_left)
     )
 }
 

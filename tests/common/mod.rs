@@ -166,7 +166,16 @@ target_neighbours = 8
 [output]
 format = "csv"
 checkpoint_every_steps = 25
+{}"#,
+        sod_tube_blocks(particles_left)
+    )
+}
 
+/// The gas material and `[[initial]]` block of the standard Sod tube (validation.md §1):
+/// ρ = 1, u = 2.5 left of x = 0.5 and ρ = 0.125, u = 2 right of it, γ = 1.4, x in [−0.5, 1.5].
+pub fn sod_tube_blocks(particles_left: usize) -> String {
+    format!(
+        r#"
 [materials.gas]
 eos = {{ type = "ideal-gas", gamma = 1.4 }}
 
