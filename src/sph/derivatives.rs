@@ -15,7 +15,7 @@ use super::kernel::Kernel;
 use super::material_table::{SolidMaterial, SphMaterial};
 use super::neighbours::{NeighbourError, NeighbourList, find_neighbours};
 use super::porosity::{PAlpha, deviatoric_rate};
-use super::strength::hooke::deviatoric_stress_rate;
+use super::strength::hooke::{deviatoric_stress_rate, velocity_gradient_term};
 use super::strength::tensor::{IDENTITY, Tensor3, ZERO};
 
 /// How density is obtained.
@@ -319,7 +319,7 @@ pub fn evaluate_with_models(
         let mut d = 0.0f64;
         let mut e = 0.0f64;
         let mut worst = 0.0f64;
-        // Strength: Σ V_j (v_j − v_i) ⊗ ∇W and M = Σ V_j (x_j − x_i) ⊗ ∇W.
+        // Strength: Σ (m_j/ρ_i)(v_j − v_i) ⊗ ∇W and M = Σ (m_j/ρ_i)(x_j − x_i) ⊗ ∇W.
         let mut grad_raw = ZERO;
         let mut m_corr = ZERO;
         for &j in nl.of(i) {
@@ -372,13 +372,12 @@ pub fn evaluate_with_models(
                 a[1] += fs[1];
                 a[2] += fs[2];
                 e += stress_energy(pj.m, si, vij, gw);
-                let vol = pj.m_over_rho;
+                let dv = velocity_gradient_term(pj.m, pi_.rho, pi_.v, pj.v, gw);
+                let dx = velocity_gradient_term(pj.m, pi_.rho, pi_.x, pj.x, gw);
                 for r in 0..3 {
-                    let dv = -vol * vij[r];
-                    let dx = -vol * xij[r];
                     for c in 0..3 {
-                        grad_raw[r][c] += dv * gw[c];
-                        m_corr[r][c] += dx * gw[c];
+                        grad_raw[r][c] += dv[r][c];
+                        m_corr[r][c] += dx[r][c];
                     }
                 }
             }
@@ -470,9 +469,9 @@ struct PairSums {
     density_rate: f64,
     energy_rate: f64,
     max_mu: f64,
-    /// Σ_j V_j (v_j − v_i) ⊗ ∇_iW_ij (zero without strength).
+    /// Σ_j (m_j/ρ_i)(v_j − v_i) ⊗ ∇_iW_ij (zero without strength).
     grad_raw: Tensor3,
-    /// M = Σ_j V_j (x_j − x_i) ⊗ ∇_iW_ij (zero without strength).
+    /// M = Σ_j (m_j/ρ_i)(x_j − x_i) ⊗ ∇_iW_ij (zero without strength).
     m_corr: Tensor3,
 }
 
@@ -496,9 +495,10 @@ pub fn limit_and_return(
     (p, r.stress)
 }
 
-/// ∇v = G_raw·M⁻¹ from G_raw = Σ_j V_j (v_j − v_i) ⊗ ∇W and M = Σ_j V_j (x_j − x_i) ⊗ ∇W.
+/// ∇v = G_raw·M⁻¹ from G_raw = Σ_j (m_j/ρ_i)(v_j − v_i) ⊗ ∇W and M = Σ_j (m_j/ρ_i)(x_j − x_i) ⊗ ∇W.
 ///
-/// This is physics.md's Σ_j V_j (v_j − v_i)^α (L_i∇W)^β with L_i = (M⁻¹)ᵀ, the index order
+/// This is physics.md's Σ_j (m_j/ρ_i)(v_j − v_i)^α (L_i∇W)^β with L_i = (M⁻¹)ᵀ (the weight is
+/// explained at [`velocity_gradient_term`]), the index order
 /// that recovers a linear velocity field exactly (`docs/physics.md` §1). Here ∇_iW_ij is radial,
 /// so M is symmetric and L = M⁻¹ is the same matrix, also at free surfaces. Only the leading `dimension`×`dimension` block is inverted
 /// (the other kernel-gradient components are zero). Following physics.md §1, L falls back to I
@@ -625,6 +625,7 @@ fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
 mod tests {
     use super::*;
     use crate::sph::kernel::KernelKind;
+    use crate::sph::strength::tensor;
 
     /// Two particles of a stretched Murnaghan solid (P < 0), at rest: the artificial-stress
     /// pair term must be exactly m f_ijⁿ (R_i + R_j)·∇W with R_xx = −ε(−P)/ρ², antisymmetric,
@@ -712,7 +713,6 @@ mod tests {
 
     /// G_raw and M of particle `i` of a cloud, as the pair loop sums them.
     fn sums(x: &[[f64; 3]], v: &[[f64; 3]], i: usize, h: f64, k: &Kernel) -> (Tensor3, Tensor3) {
-        let vol = 1.0; // equal volumes m/ρ
         let (mut g, mut m) = (ZERO, ZERO);
         for j in 0..x.len() {
             let xij = sub(x[i], x[j]);
@@ -720,13 +720,10 @@ mod tests {
             if j == i || r >= 2.0 * h {
                 continue;
             }
+            // Equal masses and densities: m_j/ρ_i = 1.
             let gw = kernel_gradient(k.dw_dr(r, h), xij, r);
-            for a in 0..3 {
-                for b in 0..3 {
-                    g[a][b] += vol * (v[j][a] - v[i][a]) * gw[b];
-                    m[a][b] += vol * (x[j][a] - x[i][a]) * gw[b];
-                }
-            }
+            g = tensor::add(&g, &velocity_gradient_term(1.0, 1.0, v[i], v[j], gw));
+            m = tensor::add(&m, &velocity_gradient_term(1.0, 1.0, x[i], x[j], gw));
         }
         (g, m)
     }

@@ -41,20 +41,27 @@ pub fn deviatoric_stress_rate(s: &Tensor3, grad_v: &Tensor3, shear_modulus_pa: f
 }
 
 /// One neighbour's contribution to the SPH velocity gradient of particle i (physics.md §1):
-/// `(m_j/ρ_j)(v_j − v_i)^α (L_i∇_iW_ij)^β`, where `corrected_grad_w` is L_i∇_iW_ij (or the
+/// `(m_j/ρ_i)(v_j − v_i)^α (L_i∇_iW_ij)^β`, where `corrected_grad_w` is L_i∇_iW_ij (or the
 /// plain kernel gradient without the correction tensor). Summed over neighbours it is
 /// `(∇v)^{αβ} = ∂v^α/∂x^β`, exact for a linear field when L_i∇W satisfies
-/// `Σ_j (m_j/ρ_j)(x_j − x_i) ⊗ L_i∇_iW_ij = I`.
+/// `Σ_j (m_j/ρ_i)(x_j − x_i) ⊗ L_i∇_iW_ij = I`.
+///
+/// The weight is m_j/ρ_i (Benz & Asphaug 1994), not the volume m_j/ρ_j: the stress work that
+/// the momentum term m_j(S_i/ρ_i² + S_j/ρ_j²)·∇W books, −(S_i/ρ_i²):Σ_j m_j v_ij ⊗ ∇W, is then
+/// S_i:∇v_i/ρ_i of this very gradient, so the elastic energy that dS/dt stores is the work u
+/// receives. With m_j/ρ_j the two differ where neighbours differ in density (a boulder in a
+/// porous matrix, ρ ratio ≈ 2.5), and intact boulders gained kinetic energy from nothing while
+/// their u went negative (docs/validation.md §6, the runaway of session 3).
 #[inline]
 pub fn velocity_gradient_term(
     m_j: f64,
-    rho_j: f64,
+    rho_i: f64,
     v_i: [f64; 3],
     v_j: [f64; 3],
     corrected_grad_w: [f64; 3],
 ) -> Tensor3 {
-    let vol = m_j / rho_j;
-    std::array::from_fn(|a| std::array::from_fn(|b| vol * (v_j[a] - v_i[a]) * corrected_grad_w[b]))
+    let w = m_j / rho_i;
+    std::array::from_fn(|a| std::array::from_fn(|b| w * (v_j[a] - v_i[a]) * corrected_grad_w[b]))
 }
 
 #[cfg(test)]
@@ -154,12 +161,12 @@ mod tests {
                 [w * d[0] + 0.05, w * d[1], w * d[2] - 0.02 * k as f64]
             })
             .collect();
-        let (m_j, rho_j) = (2.0, 4.0);
+        let (m_j, rho_i) = (2.0, 4.0);
         let mut m = tensor::ZERO;
         for (d, g) in offsets.iter().zip(&grads) {
             for i in 0..3 {
                 for j in 0..3 {
-                    m[i][j] += m_j / rho_j * d[i] * g[j];
+                    m[i][j] += m_j / rho_i * d[i] * g[j];
                 }
             }
         }
@@ -174,7 +181,7 @@ mod tests {
             let v_j = std::array::from_fn(|k| v_i[k] + tensor::mul_vec(&a, *d)[k]);
             grad_v = tensor::add(
                 &grad_v,
-                &velocity_gradient_term(m_j, rho_j, v_i, v_j, tensor::mul_vec(&l, *g)),
+                &velocity_gradient_term(m_j, rho_i, v_i, v_j, tensor::mul_vec(&l, *g)),
             );
         }
         for i in 0..3 {
