@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use common::{ejecta, fails, png_size};
 use ejecta::invert::obsfile::ObsFile;
-use ejecta::plot::runs::{ChengBand, FIGURE_SIZE, RunTable, RunsColumns, select_points};
+use ejecta::plot::runs::{ChengBand, FIGURE_SIZE, LogAxes, RunTable, RunsColumns, select_points};
 
 /// Bulk densities of the ok rows: 1500 + 100 k kg/m³, k = 0..19.
 fn rho(k: usize) -> f64 {
@@ -65,7 +65,7 @@ fn selection_keeps_finite_ok_rows_and_counts_the_rest() {
         yerr: Some("beta_sd"),
         color: Some("cohesion_pa"),
     };
-    let p = select_points(&t, &cols, false).unwrap();
+    let p = select_points(&t, &cols, LogAxes::default()).unwrap();
     assert_eq!(p.x.len(), 20);
     for (k, (&x, &y)) in p.x.iter().zip(&p.y).enumerate() {
         assert_eq!(x, rho(k));
@@ -81,6 +81,67 @@ fn selection_keeps_finite_ok_rows_and_counts_the_rest() {
             ("`beta` not finite".to_string(), 1),
         ]
     );
+}
+
+#[test]
+fn log_axes_skip_rows_that_cannot_be_placed() {
+    // The synthetic table, plus an ok row with β = 0 and one with a negative density.
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("table.csv");
+    let extra = "0025,ok,1,2000,0,0.05,\n0026,ok,1,-5,2.0,0.05,\n";
+    fs::write(&path, table() + extra).unwrap();
+    let t = RunTable::read(&path).unwrap();
+    let cols = RunsColumns {
+        x: "bulk_density_kgm3",
+        y: "beta",
+        yerr: None,
+        color: None,
+    };
+    let both = select_points(&t, &cols, LogAxes { x: true, y: true }).unwrap();
+    assert_eq!(both.x.len(), 20);
+    assert!(
+        both.skipped
+            .contains(&("`beta` ≤ 0 on a log axis".to_string(), 1))
+    );
+    assert!(
+        both.skipped
+            .contains(&("`bulk_density_kgm3` ≤ 0 on a log axis".to_string(), 1))
+    );
+    // On linear axes both rows are plotted.
+    assert_eq!(
+        select_points(&t, &cols, LogAxes::default())
+            .unwrap()
+            .x
+            .len(),
+        22
+    );
+    // And the CLI draws the log-y figure with error bars reaching below zero.
+    let big_err = tmp.path().join("err.csv");
+    fs::write(&big_err, table().replace(",0.05,\n", ",5.0,\n")).unwrap();
+    let png = tmp.path().join("log.png");
+    let out = ejecta(
+        tmp.path(),
+        &[
+            "plot",
+            "runs",
+            s(&big_err),
+            "--x",
+            "bulk_density_kgm3",
+            "--y",
+            "beta",
+            "--yerr",
+            "beta_sd",
+            "--log-y",
+            "--out",
+            s(&png),
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(png_size(&png), FIGURE_SIZE);
 }
 
 #[test]

@@ -9,7 +9,8 @@ use inference::plot::corner::{CornerOptions, Series, corner_plot};
 use crate::invert::obsfile::ObsFile;
 use crate::plot::cone::{ConeSeries, NAMED_QUANTITIES, cone_figure, observed_cones};
 use crate::plot::runs::{
-    ChengBand, RunTable, RunsColumns, RunsFigure, describe_skipped, runs_figure, select_points,
+    ChengBand, LogAxes, RunTable, RunsColumns, RunsFigure, describe_skipped, runs_figure,
+    select_points,
 };
 use crate::plot::slice::{
     ImpactMarker, SliceInput, SnapshotChoice, choose_snapshot, read_particles, slice_figure,
@@ -60,6 +61,10 @@ pub struct RunsArgs {
     /// Log-scaled horizontal axis (rows with x ≤ 0 are skipped).
     #[arg(long)]
     pub log_x: bool,
+    /// Log-scaled vertical axis (rows with y ≤ 0 are skipped; error bars reaching below the axis
+    /// are cut there), for outputs spanning decades such as β or the ejected mass.
+    #[arg(long)]
+    pub log_y: bool,
     /// Draw β(ρB) implied by the observed Δv_T ± 1σ and ± 2σ through the momentum balance of
     /// Cheng et al. 2023 (needs `--x bulk_density_kgm3 --y beta`).
     #[arg(long)]
@@ -400,7 +405,11 @@ fn runs(args: &RunsArgs) -> Result<()> {
         yerr: args.yerr.as_deref(),
         color: args.color.as_deref(),
     };
-    let points = select_points(&table, &columns, args.log_x)?;
+    let log = LogAxes {
+        x: args.log_x,
+        y: args.log_y,
+    };
+    let points = select_points(&table, &columns, log)?;
     if !points.skipped.is_empty() {
         eprintln!(
             "note: {}: skipped {}",
@@ -425,7 +434,7 @@ fn runs(args: &RunsArgs) -> Result<()> {
             title: &title,
             columns,
             points: &points,
-            log_x: args.log_x,
+            log,
             band: band.as_ref(),
         },
     )?;

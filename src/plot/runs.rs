@@ -151,12 +151,12 @@ pub struct RunPoints {
 }
 
 /// Picks the rows with status `ok` (every row when there is no `status` column) whose plotted cells
-/// are finite numbers (and, with `log_x`, whose x is positive). Empty, `NaN` and infinite cells skip
-/// the row; any other non-number is an error naming the row and column.
+/// are finite numbers (and, on a log axis, positive). Empty, `NaN` and infinite cells skip the
+/// row; any other non-number is an error naming the row and column.
 pub fn select_points(
     table: &RunTable,
     cols: &RunsColumns,
-    log_x: bool,
+    axes: LogAxes,
 ) -> Result<RunPoints, RunsPlotError> {
     let status = table.header.iter().position(|h| h == "status");
     let mut wanted = vec![
@@ -204,8 +204,12 @@ pub fn select_points(
             }
             values.push(v);
         }
-        if log_x && values[0] <= 0.0 {
+        if axes.x && values[0] <= 0.0 {
             skip(format!("`{}` ≤ 0 on a log axis", cols.x));
+            continue;
+        }
+        if axes.y && values[1] <= 0.0 {
+            skip(format!("`{}` ≤ 0 on a log axis", cols.y));
             continue;
         }
         kept.push(values);
@@ -335,6 +339,15 @@ impl ChengBand {
     }
 }
 
+/// Which axes are log-scaled.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct LogAxes {
+    /// Horizontal axis.
+    pub x: bool,
+    /// Vertical axis.
+    pub y: bool,
+}
+
 /// What `runs_figure` draws.
 #[derive(Debug, Clone, Copy)]
 pub struct RunsFigure<'a> {
@@ -344,8 +357,8 @@ pub struct RunsFigure<'a> {
     pub columns: RunsColumns<'a>,
     /// The points.
     pub points: &'a RunPoints,
-    /// Log-scaled horizontal axis.
-    pub log_x: bool,
+    /// Log-scaled axes.
+    pub log: LogAxes,
     /// β(ρB) band over the horizontal axis.
     pub band: Option<&'a ChengBand>,
 }
@@ -441,19 +454,13 @@ fn draw_main(
 ) -> Result<(), RunsPlotError> {
     let p = fig.points;
     // The horizontal range is padded, and the band sampled, evenly in the axis' own scale.
-    let (tx, untx): (AxisMap, AxisMap) = if fig.log_x {
-        (f64::log10, |v| 10f64.powf(v))
-    } else {
-        (|v| v, |v| v)
-    };
+    let (tx, untx) = axis_maps(fig.log.x);
     let (mut xlo, mut xhi) = padded(
         range(p.x.iter().map(|v| tx(*v)).collect::<Vec<_>>().iter()),
         0.05,
     );
-    if fig.log_x && xhi - xlo < 1.0 {
-        // A log axis labels only powers of ten: within less than a decade it would show none or
-        // one, so the axis is widened to the enclosing decades.
-        (xlo, xhi) = (xlo.floor(), xhi.ceil().max(xlo.floor() + 1.0));
+    if fig.log.x {
+        (xlo, xhi) = whole_decades(xlo, xhi);
     }
     let samples: Vec<f64> = (0..=100)
         .map(|i| untx(xlo + (xhi - xlo) * f64::from(i) / 100.0))
@@ -478,19 +485,68 @@ fn draw_main(
     if let Some(b) = &band {
         ys.extend(b.iter().flat_map(|s| [s.sigma2.0, s.sigma2.1]));
     }
-    let (ylo, yhi) = padded(range(ys.iter()), 0.05);
+    let (ty, unty) = axis_maps(fig.log.y);
+    // On a log axis the range is that of the points (error bars reaching zero or below are cut
+    // at the axis, as is a band below the lowest point's decade).
+    let yspan = if fig.log.y {
+        let lo = p.y.iter().copied().fold(f64::INFINITY, f64::min);
+        let ys: Vec<f64> = ys.iter().filter(|&&v| v >= lo).map(|v| ty(*v)).collect();
+        let (a, b) = padded(range(ys.iter()), 0.05);
+        whole_decades(a, b)
+    } else {
+        padded(range(ys.iter()), 0.05)
+    };
+    let (ylo, yhi) = (unty(yspan.0), unty(yspan.1));
     let (xlo, xhi) = (untx(xlo), untx(xhi));
-    if fig.log_x {
-        draw_chart(
+    let band = band.as_deref();
+    match (fig.log.x, fig.log.y) {
+        (false, false) => draw_chart(area, fig, crange, xlo..xhi, ylo..yhi, ylo, band),
+        (true, false) => draw_chart(
             area,
             fig,
             crange,
             (xlo..xhi).log_scale(),
             ylo..yhi,
-            band.as_deref(),
-        )
+            ylo,
+            band,
+        ),
+        (false, true) => draw_chart(
+            area,
+            fig,
+            crange,
+            xlo..xhi,
+            (ylo..yhi).log_scale(),
+            ylo,
+            band,
+        ),
+        (true, true) => draw_chart(
+            area,
+            fig,
+            crange,
+            (xlo..xhi).log_scale(),
+            (ylo..yhi).log_scale(),
+            ylo,
+            band,
+        ),
+    }
+}
+
+/// The maps from a value to its axis-scale coordinate and back (log10 on a log axis).
+fn axis_maps(log: bool) -> (AxisMap, AxisMap) {
+    if log {
+        (f64::log10, |v| 10f64.powf(v))
     } else {
-        draw_chart(area, fig, crange, xlo..xhi, ylo..yhi, band.as_deref())
+        (|v| v, |v| v)
+    }
+}
+
+/// A log axis labels only powers of ten: within less than a decade it would show none or one, so
+/// an axis-scale range `(lo, hi)` narrower than a decade is widened to the enclosing decades.
+fn whole_decades(lo: f64, hi: f64) -> (f64, f64) {
+    if hi - lo < 1.0 {
+        (lo.floor(), hi.ceil().max(lo.floor() + 1.0))
+    } else {
+        (lo, hi)
     }
 }
 
@@ -508,22 +564,27 @@ struct BandSample {
     centre: f64,
 }
 
-fn draw_chart<X>(
+/// Draws the chart; `y_floor` is the lower end of the vertical axis, where error bars that reach
+/// below it are cut.
+fn draw_chart<X, Y>(
     area: &DrawingArea<BitMapBackend, Shift>,
     fig: &RunsFigure,
     crange: Option<ColourScale>,
     x_axis: X,
-    y_axis: std::ops::Range<f64>,
+    y_axis: Y,
+    y_floor: f64,
     band: Option<&[BandSample]>,
 ) -> Result<(), RunsPlotError>
 where
     X: AsRangedCoord<Value = f64>,
     X::CoordDescType: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: AsRangedCoord<Value = f64>,
+    Y::CoordDescType: Ranged<ValueType = f64> + ValueFormatter<f64>,
 {
     let p = fig.points;
     let xfmt = |v: &f64| label(*v);
     let yfmt = |v: &f64| label(*v);
-    let scale = if fig.log_x { " [log axis]" } else { "" };
+    let scale = |log: bool| if log { " [log axis]" } else { "" };
     let mut chart = ChartBuilder::on(area)
         .margin(15)
         .x_label_area_size(50)
@@ -533,8 +594,8 @@ where
     chart
         .configure_mesh()
         .max_light_lines(0)
-        .x_desc(format!("{}{scale}", fig.columns.x))
-        .y_desc(fig.columns.y)
+        .x_desc(format!("{}{}", fig.columns.x, scale(fig.log.x)))
+        .y_desc(format!("{}{}", fig.columns.y, scale(fig.log.y)))
         .x_label_formatter(&xfmt)
         .y_label_formatter(&yfmt)
         .label_style(("sans-serif", 15))
@@ -589,16 +650,17 @@ where
         let cap = move |x: f64, y: f64| {
             EmptyElement::at((x, y)) + PathElement::new([(-4, 0), (4, 0)], style)
         };
+        let low = |i: usize| (p.y[i] - e[i]).max(y_floor);
         chart
             .draw_series((0..p.x.len()).map(|i| {
                 let x = p.x[i];
-                PathElement::new([(x, p.y[i] - e[i]), (x, p.y[i] + e[i])], style)
+                PathElement::new([(x, low(i)), (x, p.y[i] + e[i])], style)
             }))
             .map_err(draw_err)?;
         chart
             .draw_series((0..p.x.len()).flat_map(|i| {
                 let x = p.x[i];
-                [cap(x, p.y[i] - e[i]), cap(x, p.y[i] + e[i])]
+                [cap(x, low(i)), cap(x, p.y[i] + e[i])]
             }))
             .map_err(draw_err)?;
     }
