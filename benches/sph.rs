@@ -11,7 +11,8 @@
 
 use std::hint::black_box;
 
-use criterion::{BenchmarkId, Criterion, Throughput};
+use criterion::measurement::WallTime;
+use criterion::{BenchmarkGroup, BenchmarkId, Criterion, Throughput};
 use ejecta::sph::derivatives::{DensityMode, RhsConfig};
 use ejecta::sph::eos::{Eos, IdealGas};
 use ejecta::sph::integrator::Simulation;
@@ -59,6 +60,28 @@ fn lattice(side: usize) -> Simulation {
     Simulation::new(p, materials, config).expect("lattice is valid")
 }
 
+/// One step of a copy of `sim` per iteration, on 1 and 2 threads.
+fn bench_steps(group: &mut BenchmarkGroup<'_, WallTime>, sim: &Simulation) {
+    let n = sim.particles.len();
+    for threads in [1usize, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("thread pool");
+        group.bench_with_input(
+            BenchmarkId::new(format!("{threads}-thread"), n),
+            sim,
+            |b, sim| {
+                b.iter_batched_ref(
+                    || sim.clone(),
+                    |s| pool.install(|| black_box(s.advance(f64::INFINITY).map(|l| l.dt_s))),
+                    criterion::BatchSize::LargeInput,
+                )
+            },
+        );
+    }
+}
+
 fn bench(c: &mut Criterion) {
     let mut sides = vec![22usize, 46];
     if std::env::var_os("SPH_BENCH_1E6").is_some() {
@@ -72,23 +95,7 @@ fn bench(c: &mut Criterion) {
         let pairs = sim.derivatives().pair_count as f64 / n as f64;
         eprintln!("N = {n}: {pairs:.1} neighbours per particle");
         group.throughput(Throughput::Elements(n as u64));
-        for threads in [1usize, 2] {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .expect("thread pool");
-            group.bench_with_input(
-                BenchmarkId::new(format!("{threads}-thread"), n),
-                &sim,
-                |b, sim| {
-                    b.iter_batched_ref(
-                        || sim.clone(),
-                        |s| pool.install(|| black_box(s.advance(f64::INFINITY).map(|l| l.dt_s))),
-                        criterion::BatchSize::LargeInput,
-                    )
-                },
-            );
-        }
+        bench_steps(&mut group, &sim);
     }
     group.finish();
 }
@@ -178,23 +185,7 @@ fn bench_solid(c: &mut Criterion) {
     let mut group = c.benchmark_group("solid_step");
     group.sample_size(10);
     group.throughput(Throughput::Elements(n as u64));
-    for threads in [1usize, 2] {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .expect("thread pool");
-        group.bench_with_input(
-            BenchmarkId::new(format!("{threads}-thread"), n),
-            &sim,
-            |b, sim| {
-                b.iter_batched_ref(
-                    || sim.clone(),
-                    |s| pool.install(|| black_box(s.advance(f64::INFINITY).map(|l| l.dt_s))),
-                    criterion::BatchSize::LargeInput,
-                )
-            },
-        );
-    }
+    bench_steps(&mut group, &sim);
     group.finish();
 }
 
