@@ -60,9 +60,12 @@ fn lattice(side: usize) -> Simulation {
     Simulation::new(p, materials, config).expect("lattice is valid")
 }
 
-/// One step of a copy of `sim` per iteration, on 1 and 2 threads.
+/// One step of a copy of `sim` per iteration, on 1 and 2 threads, as particle-steps/s.
 fn bench_steps(group: &mut BenchmarkGroup<'_, WallTime>, sim: &Simulation) {
     let n = sim.particles.len();
+    let pairs = sim.derivatives().pair_count as f64 / n as f64;
+    eprintln!("N = {n}: {pairs:.1} neighbours per particle");
+    group.throughput(Throughput::Elements(n as u64));
     for threads in [1usize, 2] {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -90,12 +93,7 @@ fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("hydro_step");
     group.sample_size(10);
     for side in sides {
-        let n = side * side * side;
-        let sim = lattice(side);
-        let pairs = sim.derivatives().pair_count as f64 / n as f64;
-        eprintln!("N = {n}: {pairs:.1} neighbours per particle");
-        group.throughput(Throughput::Elements(n as u64));
-        bench_steps(&mut group, &sim);
+        bench_steps(&mut group, &lattice(side));
     }
     group.finish();
 }
@@ -166,7 +164,9 @@ velocity_ms = [0, 0, -10]
 fn bench_solid(c: &mut Criterion) {
     let path = std::path::Path::new("solid-blocks.toml");
     let scenario = Scenario::from_toml(SOLID_BLOCKS, path).expect("bench scenario parses");
-    let setup = scenario.build(path, path).expect("bench scenario builds");
+    let setup = scenario
+        .build(path, std::path::Path::new("."))
+        .expect("bench scenario builds");
     assert!(
         setup.solids.iter().all(Option::is_some),
         "both materials are solids"
@@ -179,12 +179,8 @@ fn bench_solid(c: &mut Criterion) {
     for _ in 0..5 {
         sim.advance(f64::INFINITY).expect("warm-up step");
     }
-    let n = sim.particles.len();
-    let pairs = sim.derivatives().pair_count as f64 / n as f64;
-    eprintln!("solid N = {n}: {pairs:.1} neighbours per particle");
     let mut group = c.benchmark_group("solid_step");
     group.sample_size(10);
-    group.throughput(Throughput::Elements(n as u64));
     bench_steps(&mut group, &sim);
     group.finish();
 }

@@ -72,8 +72,16 @@ fn kinetic_energy_never_exceeds_the_stored_elastic_energy() {
         .filter(|&i| p.density_kgm3[i] > 2000.0)
         .map(|i| p.mass_kg[i] * strain_energy_jkg(p.density_kgm3[i]))
         .sum();
-    let expect = strain_energy_jkg(RHO_BOULDER * COMPRESSION);
-    assert!(expect > 0.0 && e_el > 100.0, "E_el = {e_el} J");
+    // Every boulder particle starts at ρ0·COMPRESSION (the scenario's 3153.15 kg/m³).
+    let boulder_mass: f64 = (0..p.len())
+        .filter(|&i| p.density_kgm3[i] > 2000.0)
+        .map(|i| p.mass_kg[i])
+        .sum();
+    let expect = boulder_mass * strain_energy_jkg(RHO_BOULDER * COMPRESSION);
+    assert!(
+        e_el > 100.0 && (e_el - expect).abs() <= 1e-9 * expect,
+        "E_el = {e_el} J, expected {expect} J"
+    );
     let mut peak = 0.0f64;
     while sim.time_s < 6.0 {
         sim.advance(6.0 - sim.time_s).unwrap();

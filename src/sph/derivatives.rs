@@ -16,7 +16,7 @@ use super::material_table::{SolidMaterial, SphMaterial};
 use super::neighbours::{NeighbourError, NeighbourList, find_neighbours};
 use super::porosity::{PAlpha, deviatoric_rate};
 use super::strength::hooke::{deviatoric_stress_rate, velocity_gradient_term};
-use super::strength::tensor::{IDENTITY, Tensor3, ZERO};
+use super::strength::tensor::{self, IDENTITY, Tensor3, ZERO};
 
 /// How density is obtained.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -372,14 +372,9 @@ pub fn evaluate_with_models(
                 a[1] += fs[1];
                 a[2] += fs[2];
                 e += stress_energy(pj.m, si, vij, gw);
-                let dv = velocity_gradient_term(pj.m, pi_.rho, pi_.v, pj.v, gw);
-                let dx = velocity_gradient_term(pj.m, pi_.rho, pi_.x, pj.x, gw);
-                for r in 0..3 {
-                    for c in 0..3 {
-                        grad_raw[r][c] += dv[r][c];
-                        m_corr[r][c] += dx[r][c];
-                    }
-                }
+                let w = pj.m / pi_.rho;
+                grad_raw = tensor::add(&grad_raw, &velocity_gradient_term(w, pi_.v, pj.v, gw));
+                m_corr = tensor::add(&m_corr, &velocity_gradient_term(w, pi_.x, pj.x, gw));
             }
         }
         PairSums {
@@ -625,7 +620,6 @@ fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
 mod tests {
     use super::*;
     use crate::sph::kernel::KernelKind;
-    use crate::sph::strength::tensor;
 
     /// Two particles of a stretched Murnaghan solid (P < 0), at rest: the artificial-stress
     /// pair term must be exactly m f_ijⁿ (R_i + R_j)·∇W with R_xx = −ε(−P)/ρ², antisymmetric,
@@ -722,8 +716,8 @@ mod tests {
             }
             // Equal masses and densities: m_j/ρ_i = 1.
             let gw = kernel_gradient(k.dw_dr(r, h), xij, r);
-            g = tensor::add(&g, &velocity_gradient_term(1.0, 1.0, v[i], v[j], gw));
-            m = tensor::add(&m, &velocity_gradient_term(1.0, 1.0, x[i], x[j], gw));
+            g = tensor::add(&g, &velocity_gradient_term(1.0, v[i], v[j], gw));
+            m = tensor::add(&m, &velocity_gradient_term(1.0, x[i], x[j], gw));
         }
         (g, m)
     }

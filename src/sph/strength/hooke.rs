@@ -41,7 +41,8 @@ pub fn deviatoric_stress_rate(s: &Tensor3, grad_v: &Tensor3, shear_modulus_pa: f
 }
 
 /// One neighbour's contribution to the SPH velocity gradient of particle i (physics.md §1):
-/// `(m_j/ρ_i)(v_j − v_i)^α (L_i∇_iW_ij)^β`, where `corrected_grad_w` is L_i∇_iW_ij (or the
+/// `w (v_j − v_i)^α (L_i∇_iW_ij)^β` with the weight `w` = m_j/ρ_i (computed once per pair by the
+/// caller, which also sums the correction matrix with it), where `corrected_grad_w` is L_i∇_iW_ij (or the
 /// plain kernel gradient without the correction tensor). Summed over neighbours it is
 /// `(∇v)^{αβ} = ∂v^α/∂x^β`, exact for a linear field when L_i∇W satisfies
 /// `Σ_j (m_j/ρ_i)(x_j − x_i) ⊗ L_i∇_iW_ij = I`.
@@ -54,13 +55,11 @@ pub fn deviatoric_stress_rate(s: &Tensor3, grad_v: &Tensor3, shear_modulus_pa: f
 /// their u went negative (docs/validation.md §6, the runaway of session 3).
 #[inline]
 pub fn velocity_gradient_term(
-    m_j: f64,
-    rho_i: f64,
+    w: f64,
     v_i: [f64; 3],
     v_j: [f64; 3],
     corrected_grad_w: [f64; 3],
 ) -> Tensor3 {
-    let w = m_j / rho_i;
     std::array::from_fn(|a| std::array::from_fn(|b| w * (v_j[a] - v_i[a]) * corrected_grad_w[b]))
 }
 
@@ -181,7 +180,7 @@ mod tests {
             let v_j = std::array::from_fn(|k| v_i[k] + tensor::mul_vec(&a, *d)[k]);
             grad_v = tensor::add(
                 &grad_v,
-                &velocity_gradient_term(m_j, rho_i, v_i, v_j, tensor::mul_vec(&l, *g)),
+                &velocity_gradient_term(m_j / rho_i, v_i, v_j, tensor::mul_vec(&l, *g)),
             );
         }
         for i in 0..3 {
