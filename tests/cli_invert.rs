@@ -258,6 +258,68 @@ fn invert_writes_outputs_identically_on_one_and_two_threads() {
 }
 
 #[test]
+fn skip_obs_leaves_named_observations_out_and_rejects_bad_names() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    setup(d);
+    let base = ["invert", "--obs", "obs.toml", "--quiet", "--walkers", "16"];
+    fn with<'a>(base: &[&'a str], extra: &[&'a str]) -> Vec<&'a str> {
+        base.iter().chain(extra).copied().collect()
+    }
+    let stdout = ok(&ejecta(
+        d,
+        &with(
+            &base,
+            &["--steps", "200", "--out", "skip", "--skip-obs", "cone"],
+        ),
+    ));
+    assert!(stdout.contains("observations: dv, mass\n"), "{stdout}");
+    assert!(stdout.contains("skipped (--skip-obs): cone"), "{stdout}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(d.join("skip/summary.json")).unwrap()).unwrap();
+    assert_eq!(
+        summary["settings"]["skipped_observations"],
+        serde_json::json!(["cone"])
+    );
+    let csv = fs::read_to_string(d.join("skip/posterior.csv")).unwrap();
+    assert!(
+        csv.lines()
+            .next()
+            .unwrap()
+            .contains("skipped observations [cone]")
+    );
+    // The same seed without skipping gives a different likelihood, so the cone was really out.
+    ok(&ejecta(
+        d,
+        &with(&base, &["--steps", "200", "--out", "all"]),
+    ));
+    let all = fs::read_to_string(d.join("all/posterior.csv")).unwrap();
+    assert_ne!(without_comments(&all), without_comments(&csv));
+
+    let err = fails(&ejecta(
+        d,
+        &with(&base, &["--steps", "10", "--skip-obs", "cnoe"]),
+    ));
+    assert!(err.contains("--skip-obs cnoe"), "{err}");
+    assert!(err.contains("observations: dv, cone, mass"), "{err}");
+    let err = fails(&ejecta(
+        d,
+        &with(
+            &base,
+            &[
+                "--steps",
+                "10",
+                "--skip-obs",
+                "dv,cone",
+                "--skip-obs",
+                "mass",
+            ],
+        ),
+    ));
+    assert!(err.contains("leaves no observation"), "{err}");
+}
+
+#[test]
 fn bad_observation_files_name_file_line_and_key() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();

@@ -45,6 +45,10 @@ pub struct InvertArgs {
     /// Leave the emulator (GP) variance out of the likelihood, for comparison.
     #[arg(long)]
     pub no_emulator_variance: bool,
+    /// Leave these observations (by `name`, comma-separated or repeated) out of the likelihood,
+    /// to see what each constraint does; the file is not changed.
+    #[arg(long, value_name = "NAME", value_delimiter = ',')]
+    pub skip_obs: Vec<String>,
     /// Worker threads [default: all cores]; results do not depend on it.
     #[arg(long)]
     pub threads: Option<usize>,
@@ -82,6 +86,7 @@ struct Settings {
     walkers: usize,
     max_steps: usize,
     emulator_variance: bool,
+    skipped_observations: Vec<String>,
     sampler: SamplerConfig,
 }
 
@@ -94,7 +99,8 @@ pub fn run(args: &InvertArgs) -> Result<()> {
 }
 
 fn invert(args: &InvertArgs) -> Result<()> {
-    let obs = ObsFile::load(&args.obs)?;
+    let mut obs = ObsFile::load(&args.obs)?;
+    skip_observations(&mut obs, &args.skip_obs)?;
     let surrogate_path = args
         .surrogate
         .clone()
@@ -191,7 +197,7 @@ fn invert(args: &InvertArgs) -> Result<()> {
     std::fs::create_dir_all(&out)
         .with_context(|| format!("cannot create the output folder {}", out.display()))?;
     let header = format!(
-        "# ejecta {} (commit {}), {}; obs {} sha256 {}; surrogate {} sha256 {}; seed {}; emulator variance {}",
+        "# ejecta {} (commit {}), {}; obs {} sha256 {}; surrogate {} sha256 {}; seed {}; emulator variance {}; skipped observations [{}]",
         provenance::VERSION,
         provenance::GIT_COMMIT,
         provenance::now_utc_rfc3339(),
@@ -204,7 +210,8 @@ fn invert(args: &InvertArgs) -> Result<()> {
             "off"
         } else {
             "on"
-        }
+        },
+        args.skip_obs.join(", ")
     );
     provenance::write_atomic(
         &out.join("posterior.csv"),
@@ -224,6 +231,7 @@ fn invert(args: &InvertArgs) -> Result<()> {
             walkers: args.walkers,
             max_steps: args.steps,
             emulator_variance: !args.no_emulator_variance,
+            skipped_observations: args.skip_obs.clone(),
             sampler: config,
         },
         n_steps: chain.n_steps,
@@ -262,6 +270,9 @@ fn invert(args: &InvertArgs) -> Result<()> {
         }
     );
     println!("observations: {}", obs_names.join(", "));
+    if !args.skip_obs.is_empty() {
+        println!("skipped (--skip-obs): {}", args.skip_obs.join(", "));
+    }
     println!("\nposterior (median +84 % −16 %, or a one-sided 95 % limit at a prior bound):");
     for (i, s) in summaries.iter().enumerate() {
         let bounds = space.parameters().get(i).map(|p| p.prior.support());
@@ -274,6 +285,31 @@ fn invert(args: &InvertArgs) -> Result<()> {
         "\nwrote {}/{{posterior.csv, summary.json, corner.png, trace.png}}",
         out.display()
     );
+    Ok(())
+}
+
+/// Drops the observations named in `skip` (`--skip-obs`); every name must be an enabled
+/// observation of the file, and at least one observation must remain.
+fn skip_observations(obs: &mut ObsFile, skip: &[String]) -> Result<()> {
+    let known: Vec<&str> = obs
+        .observations
+        .iter()
+        .map(|(o, _)| o.name.as_str())
+        .collect();
+    if let Some(bad) = skip.iter().find(|n| !known.contains(&n.as_str())) {
+        bail!(
+            "--skip-obs {bad}: {} has no enabled observation of that name (observations: {})",
+            obs.path.display(),
+            known.join(", ")
+        );
+    }
+    obs.observations.retain(|(o, _)| !skip.contains(&o.name));
+    if obs.observations.is_empty() {
+        bail!(
+            "--skip-obs leaves no observation of {} to fit",
+            obs.path.display()
+        );
+    }
     Ok(())
 }
 
@@ -408,7 +444,15 @@ fn figures(
         &CornerOptions {
             ranges: Some(ranges),
             log_scale: log_scale.clone(),
-            title: Some(format!("posterior given {}", args.obs.display())),
+            title: Some(if args.skip_obs.is_empty() {
+                format!("posterior given {}", args.obs.display())
+            } else {
+                format!(
+                    "posterior given {} without {}",
+                    args.obs.display(),
+                    args.skip_obs.join(", ")
+                )
+            }),
             ..CornerOptions::default()
         },
     )?;
