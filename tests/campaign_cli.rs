@@ -119,6 +119,7 @@ fn plan_run_collect_gives_one_ok_row_per_run() {
             "ejecta_version",
             "git_commit",
             "particles",
+            "spacing_m",
             "seed",
             "wall_time_s"
         ]
@@ -163,11 +164,13 @@ fn plan_run_collect_gives_one_ok_row_per_run() {
         );
         assert_eq!(r[7], env!("CARGO_PKG_VERSION"));
         assert!(r[9].parse::<usize>().unwrap() > 60);
-        assert!(r[11].parse::<f64>().unwrap() > 0.0);
+        // A shock tube has no target, so no spacing.
+        assert_eq!(r[10], "");
+        assert!(r[12].parse::<f64>().unwrap() > 0.0);
     }
     assert_eq!(strata, [[true; 4]; 2]);
     // Seeds are distinct per run.
-    let seeds: std::collections::BTreeSet<_> = rows.iter().map(|r| r[10].clone()).collect();
+    let seeds: std::collections::BTreeSet<_> = rows.iter().map(|r| r[11].clone()).collect();
     assert_eq!(seeds.len(), 4);
 }
 

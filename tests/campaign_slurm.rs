@@ -243,9 +243,22 @@ fn a_slurm_job_array_resumes_after_a_cancelled_task_and_matches_a_local_run() {
         ));
     }
 
-    // The array covers runs 0-2; task 2 is cancelled before SLURM can start it (the first
-    // allocation takes about a second), so only runs 0 and 1 finish.
-    let first = submit(&slurm, w, "cluster");
+    // The array covers runs 0-2. It is submitted held, task 2 is cancelled, and the rest is
+    // released, so only runs 0 and 1 finish on any number of cores.
+    ok(&slurm
+        .cmd(env!("CARGO_BIN_EXE_ejecta"))
+        .args(["campaign", "slurm", "cluster"])
+        .current_dir(w)
+        .output()
+        .unwrap());
+    let held = slurm
+        .cmd("sbatch")
+        .args(["--parsable", "--hold", "cluster/submit.sbatch"])
+        .current_dir(w)
+        .output()
+        .unwrap();
+    let first = ok(&held).trim().split(';').next().unwrap().to_string();
+    assert!(first.parse::<u64>().is_ok(), "job id `{first}`");
     let job_file = std::fs::read_to_string(w.join("cluster/submit.sbatch")).unwrap();
     assert!(job_file.contains("#SBATCH --array=0-2\n"), "{job_file}");
     let exe = Path::new(env!("CARGO_BIN_EXE_ejecta"))
@@ -258,6 +271,11 @@ fn a_slurm_job_array_resumes_after_a_cancelled_task_and_matches_a_local_run() {
     ok(&slurm
         .cmd("scancel")
         .arg(format!("{first}_2"))
+        .output()
+        .unwrap());
+    ok(&slurm
+        .cmd("scontrol")
+        .args(["release", &first])
         .output()
         .unwrap());
     slurm.wait(&first);

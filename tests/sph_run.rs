@@ -392,6 +392,43 @@ fn shipped_examples_parse_and_build() {
 }
 
 #[test]
+fn shipped_sod_and_sedov_examples_run_to_their_end_time_and_write_csv() {
+    // As documented: `ejecta simulate examples/sod.toml --out DIR --format csv` ends at t = 0.2
+    // with a csv snapshot of every particle (sedov: t = 0.1).
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let tmp = tempfile::tempdir().unwrap();
+    for (name, end, particles) in [("sod", 0.2, 900), ("sedov", 0.1, 16_135)] {
+        let out = tmp.path().join(name);
+        let status = Command::new(env!("CARGO_BIN_EXE_ejecta"))
+            .args(["simulate"])
+            .arg(root.join("examples").join(format!("{name}.toml")))
+            .arg("--out")
+            .arg(&out)
+            .args(["--format", "csv", "--quiet"])
+            .status()
+            .unwrap();
+        assert!(status.success(), "{name}");
+        let summary: toml::Value =
+            toml::from_str(&std::fs::read_to_string(out.join("summary.toml")).unwrap()).unwrap();
+        assert_eq!(summary["run"]["time_s"].as_float(), Some(end), "{name}");
+        let mut snaps: Vec<_> = std::fs::read_dir(out.join("snapshots"))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        snaps.sort();
+        let last = std::fs::read_to_string(snaps.last().unwrap()).unwrap();
+        let mut lines = last.lines().filter(|l| !l.starts_with('#'));
+        assert!(
+            lines.next().unwrap().starts_with(
+                "x,y,z,vx,vy,vz,mass,density,pressure,internal_energy,smoothing_length,material"
+            ),
+            "{name}"
+        );
+        assert_eq!(lines.count(), particles, "{name}");
+    }
+}
+
+#[test]
 fn neighbour_overflow_at_start_is_reported_after_writing_the_initial_state() {
     let tmp = tempfile::tempdir().unwrap();
     let text = BLAST.replace(

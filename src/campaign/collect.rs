@@ -4,7 +4,8 @@
 //! from each finished run's `summary.toml` by the campaign's key paths), `status` (`ok`,
 //! `failed`, `pending`), `error` (for a failed run its error; for a corrupt `summary.toml` the
 //! path and what is wrong), and provenance: `ejecta_version`, `git_commit`, `particles`,
-//! `seed`, `wall_time_s` (of the run's last invocation). Failed and pending rows keep their
+//! `spacing_m` (the resolution: the target's particle spacing, empty for runs without a
+//! target), `seed`, `wall_time_s` (of the run's last invocation). Failed and pending rows keep their
 //! parameters and leave the outputs empty, so `ejecta train` reports and excludes them.
 //! There is no comment line: the table reader of `ejecta train` does not skip comments.
 
@@ -18,10 +19,11 @@ use super::spec::Campaign;
 use super::{CampaignError, keypath, run_dir, run_id, write_atomic};
 
 /// The provenance columns, after the outputs, `status` and `error`.
-pub const PROVENANCE_COLUMNS: [&str; 5] = [
+pub const PROVENANCE_COLUMNS: [&str; 6] = [
     "ejecta_version",
     "git_commit",
     "particles",
+    "spacing_m",
     "seed",
     "wall_time_s",
 ];
@@ -101,6 +103,7 @@ pub fn collect(cd: &CampaignDir, id_prefix: &str) -> Result<Table, CampaignError
             String::new(),
             String::new(),
             String::new(),
+            String::new(),
             r.seed.to_string(),
             String::new(),
         ];
@@ -120,7 +123,8 @@ pub fn collect(cd: &CampaignDir, id_prefix: &str) -> Result<Table, CampaignError
                 provenance[0] = read("provenance.ejecta_version");
                 provenance[1] = read("provenance.git_commit");
                 provenance[2] = read("run.particles");
-                provenance[4] = read("run.wall_time_s");
+                provenance[3] = read("target.spacing_m");
+                provenance[5] = read("run.wall_time_s");
                 table.ok += 1;
             }
             (RunState::Failed(e) | RunState::Corrupt(e), _) => {

@@ -41,6 +41,7 @@ pub const RESERVED_COLUMNS: &[&str] = &[
     "ejecta_version",
     "git_commit",
     "particles",
+    "spacing_m",
     "wall_time_s",
 ];
 

@@ -1214,4 +1214,49 @@ mod tests {
         }
         assert!(lim.dt_s > 0.0 && lim.particle < p.len());
     }
+
+    #[test]
+    fn density_and_energy_limits_bind_when_the_allowed_change_is_small() {
+        // Gas: the energy limit acts only where u falls; with a 1e-4 allowed relative change
+        // both limits are far below the CFL and acceleration steps of this state.
+        let mut sim = gas_cube(6, 2, false);
+        sim.config.time_step.max_relative_change = 1e-4;
+        let lim = sim.time_step();
+        let (p, d) = (&sim.particles, sim.derivatives());
+        let mut best = (f64::INFINITY, Limiter::Ceiling, usize::MAX);
+        for i in 0..p.len() {
+            let rho_dt = 1e-4 * p.density_kgm3[i] / d.density_rate[i].abs();
+            assert!(lim.dt_s <= rho_dt * (1.0 + 1e-15), "particle {i}");
+            if rho_dt < best.0 {
+                best = (rho_dt, Limiter::Density, i);
+            }
+            let du = d.energy_rate[i];
+            if du < 0.0 {
+                let u_dt = 1e-4 * p.internal_energy_jkg[i] / -du;
+                assert!(lim.dt_s <= u_dt * (1.0 + 1e-15), "particle {i}");
+                if u_dt < best.0 {
+                    best = (u_dt, Limiter::Energy, i);
+                }
+            }
+        }
+        assert!(
+            d.energy_rate.iter().any(|&e| e < 0.0),
+            "no cooling particle"
+        );
+        assert_eq!((lim.dt_s, lim.limiter, lim.particle), best);
+    }
+
+    #[test]
+    fn smoothing_lengths_follow_the_density_within_their_bounds() {
+        let sim = gas_cube(4, 3, false);
+        let mut p = sim.particles.clone();
+        let cfg = sim.config;
+        let free = cfg.h_factor * (p.mass_kg[0] / p.density_kgm3[0]).cbrt();
+        p.density_kgm3[1] = 1e-9; // rarefied: h would be ~1e3 times larger, capped at h_max
+        p.density_kgm3[2] = 1e9; // compressed: h would be ~1e-3 times smaller, raised to h_min
+        update_smoothing_lengths(&mut p, &cfg);
+        assert!((p.smoothing_length_m[0] - free).abs() <= 1e-15 * free);
+        assert_eq!(p.smoothing_length_m[1], cfg.h_max_m);
+        assert_eq!(p.smoothing_length_m[2], cfg.h_min_m);
+    }
 }
