@@ -321,6 +321,73 @@ fn collapsing_time_step_names_step_time_particle_and_writes_a_snapshot() {
     assert!(out.join("snapshots/00001.csv").exists());
 }
 
+/// Two 1D gas slabs meeting at ±3 m/s (Mach ≈ 3.6): the shocked gas heats, and the Courant
+/// step falls from 2.9e-4 s at the start to 1.9e-4 s (measured).
+const COLLIDING_SLABS: &str = r#"
+[run]
+dimension = 1
+end_time_s = 0.2
+
+[sph]
+density = "continuity"
+target_neighbours = 8
+
+[time_step]
+dt_min_s = 2.5e-4
+
+[output]
+format = "csv"
+interval_s = 0.1
+
+[materials.gas]
+eos = { type = "ideal-gas", gamma = 1.4 }
+
+[[initial]]
+type = "lattice"
+material = "gas"
+region = { shape = "box", min_m = [-1.0, 0.0, 0.0], max_m = [0.0, 0.0, 0.0] }
+spacing_m = 0.01
+density_kgm3 = 1.0
+internal_energy_jkg = 1.0
+velocity_ms = [3.0, 0.0, 0.0]
+
+[[initial]]
+type = "lattice"
+material = "gas"
+region = { shape = "box", min_m = [0.005, 0.0, 0.0], max_m = [1.0, 0.0, 0.0] }
+spacing_m = 0.01
+density_kgm3 = 1.0
+internal_energy_jkg = 1.0
+velocity_ms = [-3.0, 0.0, 0.0]
+"#;
+
+#[test]
+fn time_step_collapsing_mid_run_names_that_step_and_writes_its_state() {
+    // The 2.5e-4 s floor passes at the start and is crossed once the shock has formed.
+    let tmp = tempfile::tempdir().unwrap();
+    let scenario = write_scenario(tmp.path(), COLLIDING_SLABS);
+    let out = tmp.path().join("out");
+    let e = run(&scenario, &opts(&out, false)).unwrap_err().to_string();
+    let step: u64 = e
+        .split("step ")
+        .nth(1)
+        .and_then(|s| s.split(|c: char| !c.is_ascii_digit()).next())
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("no step in: {e}"));
+    assert!(step > 0, "{e}");
+    assert!(e.contains("collapsed") && e.contains("particle"), "{e}");
+    let (path, state) = last_snapshot(&out);
+    assert!(
+        e.contains(path.file_name().unwrap().to_str().unwrap()),
+        "{e}"
+    );
+    // The snapshot holds the state at the failing step, not the initial one.
+    assert_ne!(
+        std::fs::read(out.join("snapshots/00000.csv")).unwrap(),
+        state
+    );
+}
+
 #[test]
 fn cli_writes_documented_outputs() {
     let tmp = tempfile::tempdir().unwrap();
@@ -411,12 +478,7 @@ fn shipped_sod_and_sedov_examples_run_to_their_end_time_and_write_csv() {
         let summary: toml::Value =
             toml::from_str(&std::fs::read_to_string(out.join("summary.toml")).unwrap()).unwrap();
         assert_eq!(summary["run"]["time_s"].as_float(), Some(end), "{name}");
-        let mut snaps: Vec<_> = std::fs::read_dir(out.join("snapshots"))
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .collect();
-        snaps.sort();
-        let last = std::fs::read_to_string(snaps.last().unwrap()).unwrap();
+        let last = String::from_utf8(last_snapshot(&out).1).unwrap();
         let mut lines = last.lines().filter(|l| !l.starts_with('#'));
         assert!(
             lines.next().unwrap().starts_with(
