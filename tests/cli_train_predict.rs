@@ -155,6 +155,52 @@ fn train_writes_model_loo_table_and_figure_and_predict_matches_library() {
 }
 
 #[test]
+fn a_zero_output_needs_the_shifted_log_and_trains_with_it() {
+    // A coarse run that ejects no particle has M_ej = 0: outside ln y, inside ln(y + c).
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let table = dart_like_table(30, 5);
+    let mut lines: Vec<String> = table.lines().map(String::from).collect();
+    let mass = lines[0]
+        .split(',')
+        .position(|c| c == "ejecta_mass_kg")
+        .unwrap();
+    let mut cells: Vec<&str> = lines[1].split(',').collect();
+    cells[mass] = "0";
+    lines[1] = cells.join(",");
+    let table = lines.join("\n") + "\n";
+    let err = fails(&train_in(d, &table, &[]));
+    assert!(
+        err.contains("ejecta_mass_kg") && err.contains("y > 0"),
+        "{err}"
+    );
+    ok(&train_in(
+        d,
+        &table,
+        &["--transform", "ejecta_mass_kg=log:1e5"],
+    ));
+    let model = fs::read_to_string(d.join("model.json")).unwrap();
+    assert!(model.contains("log_shift"), "transform not recorded");
+    let out = ok(&ejecta(
+        d,
+        &[
+            "predict",
+            "--model",
+            "model.json",
+            "--at",
+            "cohesion_pa=10,friction=0.55,porosity=0.45,boulder_fraction=0.2,grain_density_kgm3=3300",
+        ],
+    ));
+    assert!(out.contains("ejecta_mass_kg"), "{out}");
+    let err = fails(&train_in(
+        d,
+        &table,
+        &["--transform", "ejecta_mass_kg=log:abc"],
+    ));
+    assert!(err.contains("finite number"), "{err}");
+}
+
+#[test]
 fn failed_runs_are_reported_and_excluded() {
     let dir = tempfile::tempdir().unwrap();
     let mut table = dart_like_table(30, 3);

@@ -56,7 +56,7 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = 16)]
     pub starts: usize,
     /// Per-column transform, repeatable: `COLUMN=SPEC`. Inputs: `linear`, `log10`, `log10:OFFSET`
-    /// (log10(x + OFFSET)); outputs: `identity`, `log`, `log_minus_one`. Defaults: cohesion_pa=log10:1,
+    /// (log10(x + OFFSET)); outputs: `identity`, `log`, `log_minus_one`, `log:OFFSET` (ln(y + OFFSET)). Defaults: cohesion_pa=log10:1,
     /// beta=log_minus_one, ejecta_mass_kg=log, everything else linear/identity.
     #[arg(long = "transform", value_name = "COLUMN=SPEC")]
     pub transforms: Vec<String>,

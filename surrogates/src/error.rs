@@ -200,7 +200,7 @@ pub enum SurrogateError {
         /// Transform name.
         transform: &'static str,
         /// "y > 0" / "y > 1".
-        requirement: &'static str,
+        requirement: String,
     },
 
     /// Training options inconsistent with the table.

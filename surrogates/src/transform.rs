@@ -9,9 +9,11 @@
 //! with `t' = 1` (linear) or `t' = 1 / ((x + offset) ln 10)` (log10).
 //!
 //! # Outputs
-//! Each output is transformed, `z = g(y)`, with `g` = identity, `ln y` ([`OutputTransform::Log`])
-//! or `ln(y − 1)` ([`OutputTransform::LogMinusOne`], for quantities ≥ 1 such as the momentum
-//! enhancement factor β), then standardised, `s = (z − mean_z) / sd_z` (mean and sample sd,
+//! Each output is transformed, `z = g(y)`, with `g` = identity, `ln y` ([`OutputTransform::Log`]),
+//! `ln(y − 1)` ([`OutputTransform::LogMinusOne`], for quantities ≥ 1 such as the momentum
+//! enhancement factor β) or `ln(y + c)` ([`OutputTransform::LogShift`], for a quantity that can
+//! be zero at the resolution of the runs, such as an ejected mass below one particle), then
+//! standardised, `s = (z − mean_z) / sd_z` (mean and sample sd,
 //! n − 1 denominator, of the transformed training outputs). The GP models `s`.
 //!
 //! # Back-transformed predictive moments
@@ -21,14 +23,15 @@
 //! * Log (y = e^z, lognormal): mean `e^{m + v/2}`, variance `(e^{v} − 1) e^{2m + v}`.
 //! * LogMinusOne (y = 1 + e^z, shifted lognormal): mean `1 + e^{m + v/2}`,
 //!   variance `(e^{v} − 1) e^{2m + v}`.
+//! * LogShift (y = e^z − c): mean `e^{m + v/2} − c`, variance `(e^{v} − 1) e^{2m + v}`.
 //!
-//! Quantiles are exact for all three (the maps are monotone): the `p` quantile is
+//! Quantiles are exact for all four (the maps are monotone): the `p` quantile is
 //! `g⁻¹(m + √v Φ⁻¹(p))`; the median is `g⁻¹(m)` (`e^m`, `1 + e^m`), which is below the mean for the
 //! log transforms.
 //!
 //! # Known noise (delta method)
 //! A known per-run sd `σ_y` in original units becomes `σ_z ≈ |g'(y)| σ_y` in transformed space:
-//! identity `σ_y`; log `σ_y / y`; log(y − 1) `σ_y / (y − 1)`. It enters the GP as the diagonal
+//! identity `σ_y`; log `σ_y / y`; log(y − 1) `σ_y / (y − 1)`; log(y + c) `σ_y / (y + c)`. It enters the GP as the diagonal
 //! variance `σ_z² / sd_z²` (standardised units).
 
 use std::fmt;
@@ -118,7 +121,7 @@ impl FromStr for InputTransform {
 }
 
 /// Per-output transform applied before standardisation.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum OutputTransform {
     /// `z = y`.
@@ -128,6 +131,12 @@ pub enum OutputTransform {
     Log,
     /// `z = ln(y − 1)`; requires `y > 1` (e.g. momentum enhancement β).
     LogMinusOne,
+    /// `z = ln(y + offset)`; requires `y > −offset`. A positive offset keeps zeros (nothing
+    /// resolved) in the domain; −1 + δ does the same for β = 1.
+    LogShift {
+        /// Added to y before taking the log.
+        offset: f64,
+    },
 }
 
 impl OutputTransform {
@@ -137,14 +146,16 @@ impl OutputTransform {
             OutputTransform::Identity => "identity",
             OutputTransform::Log => "log",
             OutputTransform::LogMinusOne => "log(y-1)",
+            OutputTransform::LogShift { .. } => "log(y+c)",
         }
     }
     /// Domain condition in words.
-    pub fn requirement(self) -> &'static str {
+    pub fn requirement(self) -> String {
         match self {
-            OutputTransform::Identity => "a finite value",
-            OutputTransform::Log => "y > 0",
-            OutputTransform::LogMinusOne => "y > 1",
+            OutputTransform::Identity => "a finite value".into(),
+            OutputTransform::Log => "y > 0".into(),
+            OutputTransform::LogMinusOne => "y > 1".into(),
+            OutputTransform::LogShift { offset } => format!("y > {}", -offset),
         }
     }
     /// `z = g(y)`; `None` outside the domain.
@@ -154,6 +165,7 @@ impl OutputTransform {
             OutputTransform::Identity => Some(y),
             OutputTransform::Log => (y > 0.0).then(|| y.ln()),
             OutputTransform::LogMinusOne => (y > 1.0).then(|| (y - 1.0).ln()),
+            OutputTransform::LogShift { offset } => (y + offset > 0.0).then(|| (y + offset).ln()),
         }
     }
     /// `y = g⁻¹(z)`.
@@ -163,40 +175,39 @@ impl OutputTransform {
             OutputTransform::Identity => z,
             OutputTransform::Log => z.exp(),
             OutputTransform::LogMinusOne => 1.0 + z.exp(),
+            OutputTransform::LogShift { offset } => z.exp() - offset,
         }
     }
     /// Delta method: sd in transformed space from a known sd in original units at value `y`:
-    /// `σ_z = |g'(y)| σ_y` (identity: `σ_y`; log: `σ_y / y`; log(y − 1): `σ_y / (y − 1)`).
+    /// `σ_z = |g'(y)| σ_y` (identity: `σ_y`; log: `σ_y / y`; log(y − 1): `σ_y / (y − 1)`;
+    /// log(y + c): `σ_y / (y + c)`).
     #[inline]
     pub fn sd_to_transformed(self, y: f64, sd: f64) -> f64 {
         match self {
             OutputTransform::Identity => sd,
             OutputTransform::Log => sd / y,
             OutputTransform::LogMinusOne => sd / (y - 1.0),
+            OutputTransform::LogShift { offset } => sd / (y + offset),
         }
     }
     /// Mean and variance in original units of `g⁻¹(z)` for `z ~ N(m, v)`:
     /// identity `(m, v)`; log `(e^{m+v/2}, (e^v − 1) e^{2m+v})`; log(y − 1) `1 +` the log case
-    /// for the mean, same variance.
+    /// for the mean, log(y + c) `− c`; same variance.
     #[inline]
     pub fn moments(self, m: f64, v: f64) -> (f64, f64) {
-        match self {
-            OutputTransform::Identity => (m, v),
-            OutputTransform::Log | OutputTransform::LogMinusOne => {
-                let mean = (m + 0.5 * v).exp();
-                let var = v.exp_m1() * (2.0 * m + v).exp();
-                let shift = if self == OutputTransform::Log {
-                    0.0
-                } else {
-                    1.0
-                };
-                (shift + mean, var)
-            }
-        }
+        let shift = match self {
+            OutputTransform::Identity => return (m, v),
+            OutputTransform::Log => 0.0,
+            OutputTransform::LogMinusOne => 1.0,
+            OutputTransform::LogShift { offset } => -offset,
+        };
+        let mean = (m + 0.5 * v).exp();
+        let var = v.exp_m1() * (2.0 * m + v).exp();
+        (shift + mean, var)
     }
     /// Gradients of the back-transformed mean and variance given the gradients `dm`, `dv` of the
     /// transformed-space mean and variance (chain rule):
-    /// identity `(dm, dv)`; log / log(y − 1): `dE = e^{m+v/2} (dm + dv/2)`,
+    /// identity `(dm, dv)`; the log transforms: `dE = e^{m+v/2} (dm + dv/2)`,
     /// `dVar = e^{2m+v} [e^v dv + (e^v − 1)(2 dm + dv)]`.
     #[inline]
     pub fn moment_gradients(self, m: f64, v: f64, dm: f64, dv: f64) -> (f64, f64) {
@@ -216,26 +227,37 @@ impl OutputTransform {
 
 impl fmt::Display for OutputTransform {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            OutputTransform::Identity => "identity",
-            OutputTransform::Log => "log",
-            OutputTransform::LogMinusOne => "log_minus_one",
-        })
+        match self {
+            OutputTransform::Identity => f.write_str("identity"),
+            OutputTransform::Log => f.write_str("log"),
+            OutputTransform::LogMinusOne => f.write_str("log_minus_one"),
+            OutputTransform::LogShift { offset } => write!(f, "log:{offset}"),
+        }
     }
 }
 
 impl FromStr for OutputTransform {
     type Err = String;
-    /// `identity`/`linear`, `log`/`ln`, `log_minus_one`/`log-1`/`logm1`.
+    /// `identity`/`linear`, `log`/`ln`, `log_minus_one`/`log-1`/`logm1`, `log:OFFSET`
+    /// (ln(y + OFFSET), a finite number).
     fn from_str(s: &str) -> Result<Self, String> {
-        match s.trim().to_ascii_lowercase().as_str() {
+        let s = s.trim().to_ascii_lowercase();
+        if let Some(offset) = s.strip_prefix("log:") {
+            return match offset.trim().parse::<f64>() {
+                Ok(offset) if offset.is_finite() => Ok(OutputTransform::LogShift { offset }),
+                _ => Err(format!(
+                    "output transform '{s}': the offset after 'log:' must be a finite number"
+                )),
+            };
+        }
+        match s.as_str() {
             "identity" | "linear" | "none" => Ok(OutputTransform::Identity),
             "log" | "ln" => Ok(OutputTransform::Log),
             "log_minus_one" | "log-minus-one" | "log-1" | "log(y-1)" | "logm1" => {
                 Ok(OutputTransform::LogMinusOne)
             }
             other => Err(format!(
-                "unknown output transform '{other}' (expected identity, log or log_minus_one)"
+                "unknown output transform '{other}' (expected identity, log, log_minus_one or log:OFFSET)"
             )),
         }
     }
@@ -319,11 +341,15 @@ mod tests {
             OutputTransform::Identity,
             OutputTransform::Log,
             OutputTransform::LogMinusOne,
+            OutputTransform::LogShift { offset: 4.9e5 },
+            OutputTransform::LogShift { offset: -0.99 },
         ] {
             assert_eq!(t.to_string().parse::<OutputTransform>().unwrap(), t);
         }
         assert!("cubic".parse::<InputTransform>().is_err());
         assert!("sqrt".parse::<OutputTransform>().is_err());
+        assert!("log:".parse::<OutputTransform>().is_err());
+        assert!("log:inf".parse::<OutputTransform>().is_err());
     }
 
     #[test]
@@ -332,10 +358,19 @@ mod tests {
             OutputTransform::Identity,
             OutputTransform::Log,
             OutputTransform::LogMinusOne,
+            OutputTransform::LogShift { offset: 0.25 },
         ] {
             let y = 3.7;
             assert!((t.inverse(t.forward(y).unwrap()) - y).abs() < 1e-14);
         }
+        // A shift keeps zero in the domain; the moments are the log ones shifted back.
+        let shifted = OutputTransform::LogShift { offset: 0.25 };
+        assert_eq!(shifted.forward(0.0), Some(0.25f64.ln()));
+        assert!(shifted.forward(-0.25).is_none());
+        let (m, v) = (0.3, 0.2);
+        let (log_mean, log_var) = OutputTransform::Log.moments(m, v);
+        assert_eq!(shifted.moments(m, v), (log_mean - 0.25, log_var));
+        assert!((shifted.sd_to_transformed(1.0, 0.5) - 0.4).abs() < 1e-15);
         assert!(OutputTransform::Log.forward(0.0).is_none());
         assert!(OutputTransform::LogMinusOne.forward(1.0).is_none());
         let it = InputTransform::Log10 { offset: 1.0 };

@@ -364,7 +364,10 @@ fn transform_domain_errors_name_row_and_column() {
             requirement,
             ..
         }) => {
-            assert_eq!((row, column.as_str(), requirement), (1, "z", "y > 0"));
+            assert_eq!(
+                (row, column.as_str(), requirement.as_str()),
+                (1, "z", "y > 0")
+            );
         }
         other => panic!("{other:?}"),
     }
@@ -385,7 +388,7 @@ fn transform_domain_errors_name_row_and_column() {
             ..
         }) => {
             assert_eq!(
-                (row, id.as_str(), column.as_str(), requirement),
+                (row, id.as_str(), column.as_str(), requirement.as_str()),
                 (4, "run3", "y", "y > 1")
             );
         }
