@@ -442,11 +442,14 @@ fn cli_writes_documented_outputs() {
     );
 }
 
+/// The shipped hydrodynamics examples: file stem, documented end time (s), particle count.
+const HYDRO_EXAMPLES: [(&str, f64, usize); 2] = [("sod", 0.2, 900), ("sedov", 0.1, 16_135)];
+
 #[test]
 fn shipped_examples_parse_and_build() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    for (name, particles) in [("sod.toml", 900), ("sedov.toml", 16_135)] {
-        let path = root.join("examples").join(name);
+    for (name, _, particles) in HYDRO_EXAMPLES {
+        let path = root.join("examples").join(format!("{name}.toml"));
         let s = ejecta::sph::scenario::Scenario::load(&path).unwrap();
         let setup = s.build(&path, path.parent().unwrap()).unwrap();
         assert_eq!(setup.particles.len(), particles, "{name}");
@@ -464,7 +467,7 @@ fn shipped_sod_and_sedov_examples_run_to_their_end_time_and_write_csv() {
     // with a csv snapshot of every particle (sedov: t = 0.1).
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let tmp = tempfile::tempdir().unwrap();
-    for (name, end, particles) in [("sod", 0.2, 900), ("sedov", 0.1, 16_135)] {
+    for (name, end, particles) in HYDRO_EXAMPLES {
         let out = tmp.path().join(name);
         let status = Command::new(env!("CARGO_BIN_EXE_ejecta"))
             .args(["simulate"])

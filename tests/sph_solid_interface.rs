@@ -68,15 +68,15 @@ fn kinetic_energy_never_exceeds_the_stored_elastic_energy() {
         .unwrap();
     let mut sim = setup.into_simulation().unwrap();
     let p = &sim.particles;
-    let e_el: f64 = (0..p.len())
+    let boulder: Vec<usize> = (0..p.len())
         .filter(|&i| p.density_kgm3[i] > 2000.0)
-        .map(|i| p.mass_kg[i] * strain_energy_jkg(p.density_kgm3[i]))
+        .collect();
+    let e_el: f64 = boulder
+        .iter()
+        .map(|&i| p.mass_kg[i] * strain_energy_jkg(p.density_kgm3[i]))
         .sum();
     // Every boulder particle starts at ρ0·COMPRESSION (the scenario's 3153.15 kg/m³).
-    let boulder_mass: f64 = (0..p.len())
-        .filter(|&i| p.density_kgm3[i] > 2000.0)
-        .map(|i| p.mass_kg[i])
-        .sum();
+    let boulder_mass: f64 = boulder.iter().map(|&i| p.mass_kg[i]).sum();
     let expect = boulder_mass * strain_energy_jkg(RHO_BOULDER * COMPRESSION);
     assert!(
         e_el > 100.0 && (e_el - expect).abs() <= 1e-9 * expect,
