@@ -9,14 +9,14 @@ use rayon::prelude::*;
 use super::artificial_stress::{self, ArtificialStress};
 use super::interactions::{
     balsara_factor, continuity, dot, energy, kernel_gradient, momentum, mu, stress_energy,
-    stress_momentum, viscosity_pi,
+    stress_momentum, traction, viscosity_pi,
 };
 use super::kernel::Kernel;
 use super::material_table::{SolidMaterial, SphMaterial};
 use super::neighbours::{NeighbourError, NeighbourList, find_neighbours};
 use super::porosity::{PAlpha, deviatoric_rate};
-use super::strength::hooke::{deviatoric_stress_rate, velocity_gradient_term};
-use super::strength::tensor::{self, IDENTITY, Tensor3, ZERO};
+use super::strength::hooke::{correction_term, deviatoric_stress_rate, velocity_gradient_term};
+use super::strength::tensor::{self, IDENTITY, Sym3, Tensor3, ZERO};
 
 /// How density is obtained.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -252,12 +252,13 @@ pub fn evaluate_with_models(
             })
             .collect()
     });
-    let s_over_rho2: Option<Vec<Tensor3>> = returned.as_ref().map(|s| {
+    // S/ρ² per particle as six components: the pair loop reads each neighbour's.
+    let s_over_rho2: Vec<Sym3> = returned.as_ref().map_or_else(Vec::new, |s| {
         s.par_iter()
             .zip(&density)
             .map(|(s, &rho)| {
                 let w = 1.0 / (rho * rho);
-                std::array::from_fn(|a| std::array::from_fn(|b| s[a][b] * w))
+                tensor::to_sym(s).map(|c| c * w)
             })
             .collect()
     });
@@ -310,81 +311,15 @@ pub fn evaluate_with_models(
     let mut density_rate = vec![0.0; n];
     let mut energy_rate = vec![0.0; n];
     let mut max_mu = vec![0.0; n];
-    let continuity_on = cfg.density_mode == DensityMode::Continuity;
     let dim = k.dimension();
-    // Sums over the neighbours of i, one thread per particle in neighbour-list order.
-    let pair_sums = |i: usize| -> PairSums {
-        let pi_ = &packed[i];
-        let mut a = [0.0f64; 3];
-        let mut d = 0.0f64;
-        let mut e = 0.0f64;
-        let mut worst = 0.0f64;
-        // Strength: Σ (m_j/ρ_i)(v_j − v_i) ⊗ ∇W and M = Σ (m_j/ρ_i)(x_j − x_i) ⊗ ∇W.
-        let mut grad_raw = ZERO;
-        let mut m_corr = ZERO;
-        for &j in nl.of(i) {
-            let pj = &packed[j as usize];
-            let xij = sub(pi_.x, pj.x);
-            let vij = sub(pi_.v, pj.v);
-            let r2 = dot(xij, xij);
-            let r = r2.sqrt();
-            let h_bar = 0.5 * (pi_.h + pj.h);
-            let gw = kernel_gradient(k.dw_dr(r, h_bar), xij, r);
-            let vx = dot(vij, xij);
-            let mu_ij = mu(h_bar, vx, r2);
-            let pi_ij = if mu_ij < 0.0 {
-                let alpha = 0.5 * (pi_.alpha + pj.alpha);
-                let beta = 0.5 * (pi_.beta + pj.beta);
-                let c_bar = 0.5 * (pi_.c + pj.c);
-                let rho_bar = 0.5 * (pi_.rho + pj.rho);
-                viscosity_pi(alpha, beta, c_bar, rho_bar, mu_ij)
-                    * (0.5 * (pi_.balsara + pj.balsara))
-            } else {
-                0.0
-            };
-            worst = worst.max(-mu_ij);
-            let f = momentum(pj.m, pi_.p_over_rho2 + pj.p_over_rho2, pi_ij, gw);
-            a[0] += f[0];
-            a[1] += f[1];
-            a[2] += f[2];
-            e += energy(pj.m, pi_.p_over_rho2, pi_ij, vij, gw);
-            if continuity_on {
-                d += continuity(pj.m_over_rho, vij, gw);
-            }
-            if let (Some(ra), Some(av)) = (&r_art, &artificial) {
-                let (ri, rj) = (&ra[i], &ra[j as usize]);
-                if *ri != ZERO || *rj != ZERO {
-                    let w_dp = k.w(h_bar / av.h_factor, h_bar);
-                    let factor = av.settings.pair_factor(k.w(r, h_bar), w_dp);
-                    let fa = artificial_stress::acceleration(pj.m, factor, ri, rj, gw);
-                    a[0] += fa[0];
-                    a[1] += fa[1];
-                    a[2] += fa[2];
-                    e += artificial_stress::power(vij, fa);
-                }
-            }
-            if let Some(sr) = &s_over_rho2 {
-                let (si, sj) = (&sr[i], &sr[j as usize]);
-                let sum: Tensor3 =
-                    std::array::from_fn(|r| std::array::from_fn(|c| si[r][c] + sj[r][c]));
-                let fs = stress_momentum(pj.m, &sum, gw);
-                a[0] += fs[0];
-                a[1] += fs[1];
-                a[2] += fs[2];
-                e += stress_energy(pj.m, si, vij, gw);
-                let w = pj.m / pi_.rho;
-                grad_raw = tensor::add(&grad_raw, &velocity_gradient_term(w, pi_.v, pj.v, gw));
-                m_corr = tensor::add(&m_corr, &velocity_gradient_term(w, pi_.x, pj.x, gw));
-            }
-        }
-        PairSums {
-            acceleration: a,
-            density_rate: pi_.rho * d,
-            energy_rate: e,
-            max_mu: worst,
-            grad_raw,
-            m_corr,
-        }
+    let pairs = PairLoop {
+        packed: &packed,
+        nl: &nl,
+        kernel: k,
+        continuity: cfg.density_mode == DensityMode::Continuity,
+        r_art: r_art.as_deref(),
+        artificial,
+        s_over_rho2: &s_over_rho2,
     };
 
     let mut stress_rate = Vec::new();
@@ -401,7 +336,7 @@ pub fn evaluate_with_models(
                 .into_par_iter()
                 .enumerate()
                 .for_each(|(i, (acc, drho, du, mmax, sdot))| {
-                    let r = pair_sums(i);
+                    let r = pairs.sums::<true>(i);
                     *acc = r.acceleration;
                     *drho = r.density_rate;
                     *mmax = r.max_mu;
@@ -436,7 +371,7 @@ pub fn evaluate_with_models(
                 .into_par_iter()
                 .enumerate()
                 .for_each(|(i, (acc, drho, du, mmax))| {
-                    let r = pair_sums(i);
+                    let r = pairs.sums::<false>(i);
                     *acc = r.acceleration;
                     *drho = r.density_rate;
                     *du = r.energy_rate;
@@ -468,6 +403,115 @@ struct PairSums {
     grad_raw: Tensor3,
     /// M = Σ_j (m_j/ρ_i)(x_j − x_i) ⊗ ∇_iW_ij (zero without strength).
     m_corr: Tensor3,
+}
+
+/// What the pair loop reads: the packed particles, their neighbour lists and the optional
+/// per-particle tensors of artificial stress and deviatoric stress.
+struct PairLoop<'a> {
+    packed: &'a [Packed],
+    nl: &'a NeighbourList,
+    kernel: Kernel,
+    continuity: bool,
+    r_art: Option<&'a [Tensor3]>,
+    artificial: Option<ArtificialStressView>,
+    /// S/ρ² per particle (empty in a run without strength).
+    s_over_rho2: &'a [Sym3],
+}
+
+impl PairLoop<'_> {
+    /// Sums over the neighbours of `i`, in neighbour-list order (so bitwise independent of the
+    /// thread count). `STRESS` adds the deviatoric-stress terms and the velocity-gradient and
+    /// correction sums; as a compile-time switch it keeps them out of the hydro loop.
+    #[inline]
+    fn sums<const STRESS: bool>(&self, i: usize) -> PairSums {
+        let k = self.kernel;
+        let pi_ = &self.packed[i];
+        let mut a = [0.0f64; 3];
+        let mut d = 0.0f64;
+        let mut e = 0.0f64;
+        let mut worst = 0.0f64;
+        // Strength: Σ m_j (v_j − v_i) ⊗ ∇W and Σ m_j (x_j − x_i) ⊗ ∇W, divided by ρ_i below.
+        let mut grad_raw = ZERO;
+        let mut m_corr: Sym3 = [0.0; 6];
+        let s_i = if STRESS {
+            self.s_over_rho2[i]
+        } else {
+            [0.0; 6]
+        };
+        for &j in self.nl.of(i) {
+            let pj = &self.packed[j as usize];
+            let xij = sub(pi_.x, pj.x);
+            let vij = sub(pi_.v, pj.v);
+            let r2 = dot(xij, xij);
+            let r = r2.sqrt();
+            let h_bar = 0.5 * (pi_.h + pj.h);
+            let gw = kernel_gradient(k.dw_dr(r, h_bar), xij, r);
+            let vx = dot(vij, xij);
+            let mu_ij = mu(h_bar, vx, r2);
+            let pi_ij = if mu_ij < 0.0 {
+                let alpha = 0.5 * (pi_.alpha + pj.alpha);
+                let beta = 0.5 * (pi_.beta + pj.beta);
+                let c_bar = 0.5 * (pi_.c + pj.c);
+                let rho_bar = 0.5 * (pi_.rho + pj.rho);
+                viscosity_pi(alpha, beta, c_bar, rho_bar, mu_ij)
+                    * (0.5 * (pi_.balsara + pj.balsara))
+            } else {
+                0.0
+            };
+            worst = worst.max(-mu_ij);
+            let f = momentum(pj.m, pi_.p_over_rho2 + pj.p_over_rho2, pi_ij, gw);
+            a[0] += f[0];
+            a[1] += f[1];
+            a[2] += f[2];
+            e += energy(pj.m, pi_.p_over_rho2, pi_ij, vij, gw);
+            if self.continuity {
+                d += continuity(pj.m_over_rho, vij, gw);
+            }
+            if let (Some(ra), Some(av)) = (self.r_art, &self.artificial) {
+                let (ri, rj) = (&ra[i], &ra[j as usize]);
+                if *ri != ZERO || *rj != ZERO {
+                    let w_dp = k.w(h_bar / av.h_factor, h_bar);
+                    let factor = av.settings.pair_factor(k.w(r, h_bar), w_dp);
+                    let fa = artificial_stress::acceleration(pj.m, factor, ri, rj, gw);
+                    a[0] += fa[0];
+                    a[1] += fa[1];
+                    a[2] += fa[2];
+                    e += artificial_stress::power(vij, fa);
+                }
+            }
+            if STRESS {
+                let t_i = traction(&s_i, gw);
+                let t_j = traction(&self.s_over_rho2[j as usize], gw);
+                let fs = stress_momentum(pj.m, t_i, t_j);
+                a[0] += fs[0];
+                a[1] += fs[1];
+                a[2] += fs[2];
+                e += stress_energy(pj.m, t_i, vij);
+                grad_raw = tensor::add(&grad_raw, &velocity_gradient_term(pj.m, pi_.v, pj.v, gw));
+                let c = correction_term(pj.m, pi_.x, pj.x, gw);
+                for (s, c) in m_corr.iter_mut().zip(c) {
+                    *s += c;
+                }
+            }
+        }
+        let inv_rho = 1.0 / pi_.rho;
+        PairSums {
+            acceleration: a,
+            density_rate: pi_.rho * d,
+            energy_rate: e,
+            max_mu: worst,
+            grad_raw: if STRESS {
+                tensor::scale(&grad_raw, inv_rho)
+            } else {
+                ZERO
+            },
+            m_corr: if STRESS {
+                tensor::from_sym(&m_corr.map(|c| c * inv_rho))
+            } else {
+                ZERO
+            },
+        }
+    }
 }
 
 /// P after the strength model's treatment of tension, and the trial S returned onto the yield

@@ -4,6 +4,8 @@
 //! artificial stress, porosity) add their own pair terms without touching the loops. Notation:
 //! `x_ij = x_i − x_j`, `v_ij = v_i − v_j`, `∇_i W_ij` evaluated with `h̄ = (h_i + h_j)/2`.
 
+use super::strength::tensor::{Sym3, sym_mul_vec};
+
 /// Monaghan (1992) viscosity coefficients of one material.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
@@ -106,35 +108,38 @@ pub fn energy(m_j: f64, p_i_over_rho2: f64, pi_ij: f64, v_ij: [f64; 3], grad_w: 
     m_j * (p_i_over_rho2 + 0.5 * pi_ij) * dot(v_ij, grad_w)
 }
 
-/// Deviatoric-stress pair term of the momentum equation (physics.md §1, σ = −P·I + S): the
-/// contribution m_j (S_i/ρ_i² + S_j/ρ_j²)·∇_iW_ij to dv_i/dt, with
-/// `s_over_rho2_sum` = S_i/ρ_i² + S_j/ρ_j² (Pa·m⁶/kg²). Together with [`momentum`] this is
-/// m_j (σ_i/ρ_i² + σ_j/ρ_j² − Π_ij I)·∇_iW_ij. The sum is formed once per pair, so the term is
-/// exactly antisymmetric under i ↔ j (∇_jW_ji = −∇_iW_ij) and momentum is conserved.
+/// Traction t = (S/ρ²)·∇_iW_ij of one particle's deviatoric stress over its density squared
+/// (`s_over_rho2`, Pa·m⁶/kg², symmetric) on the pair's kernel gradient. It is odd in ∇W bit for
+/// bit (every product and sum changes sign exactly), which the pair terms below rely on.
 #[inline]
-pub fn stress_momentum(m_j: f64, s_over_rho2_sum: &[[f64; 3]; 3], grad_w: [f64; 3]) -> [f64; 3] {
-    let s = s_over_rho2_sum;
+pub fn traction(s_over_rho2: &Sym3, grad_w: [f64; 3]) -> [f64; 3] {
+    sym_mul_vec(s_over_rho2, grad_w)
+}
+
+/// Deviatoric-stress pair term of the momentum equation (physics.md §1, σ = −P·I + S): the
+/// contribution m_j (S_i/ρ_i² + S_j/ρ_j²)·∇_iW_ij = m_j (t_i + t_j) to dv_i/dt, from the two
+/// [`traction`]s. Together with [`momentum`] this is m_j (σ_i/ρ_i² + σ_j/ρ_j² − Π_ij I)·∇_iW_ij.
+/// The tractions are odd in ∇W and their sum is formed in either order with the same result
+/// (IEEE addition commutes), so the term is exactly antisymmetric under i ↔ j and momentum is
+/// conserved.
+#[inline]
+pub fn stress_momentum(m_j: f64, t_i: [f64; 3], t_j: [f64; 3]) -> [f64; 3] {
     [
-        m_j * dot(s[0], grad_w),
-        m_j * dot(s[1], grad_w),
-        m_j * dot(s[2], grad_w),
+        m_j * (t_i[0] + t_j[0]),
+        m_j * (t_i[1] + t_j[1]),
+        m_j * (t_i[2] + t_j[2]),
     ]
 }
 
-/// Deviatoric-stress pair term of the energy equation: −m_j v_ij·(S_i/ρ_i²)·∇_iW_ij (W/kg), the
-/// partner of [`stress_momentum`]. Summed over i and j it is exactly minus the kinetic power of
-/// the stress force, so the pair loop conserves total energy (as [`energy`] does for pressure).
-/// The strain rate used for dS/dt is the corrected gradient; using it here too would break that
-/// pairing and leak energy wherever the correction is large (free surfaces, boulder edges).
+/// Deviatoric-stress pair term of the energy equation: −m_j v_ij·(S_i/ρ_i²)·∇_iW_ij = −m_j v_ij·t_i
+/// (W/kg), the partner of [`stress_momentum`]. Summed over i and j it is exactly minus the kinetic
+/// power of the stress force, so the pair loop conserves total energy (as [`energy`] does for
+/// pressure). The strain rate used for dS/dt is the corrected gradient; using it here too would
+/// break that pairing and leak energy wherever the correction is large (free surfaces, boulder
+/// edges).
 #[inline]
-pub fn stress_energy(
-    m_j: f64,
-    s_i_over_rho2: &[[f64; 3]; 3],
-    v_ij: [f64; 3],
-    grad_w: [f64; 3],
-) -> f64 {
-    let s = s_i_over_rho2;
-    -m_j * (v_ij[0] * dot(s[0], grad_w) + v_ij[1] * dot(s[1], grad_w) + v_ij[2] * dot(s[2], grad_w))
+pub fn stress_energy(m_j: f64, t_i: [f64; 3], v_ij: [f64; 3]) -> f64 {
+    -m_j * dot(v_ij, t_i)
 }
 
 /// Balsara (1995) limiter f = |∇·v|/(|∇·v| + |∇×v| + 10⁻⁴ c/h): ≈ 1 in shocks, ≈ 0 in shear.
@@ -194,19 +199,43 @@ mod tests {
 
     #[test]
     fn stress_pair_term_is_antisymmetric_and_has_known_value() {
-        // Uniaxial deviator S_xx = 2, S_yy = S_zz = −1 (sum over the pair), ∇W along x: the
-        // pull is m_j S_xx ∂W/∂x along x only.
-        let s = [[2.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]];
-        let f = stress_momentum(3.0, &s, [0.5, 0.0, 0.0]);
+        // Uniaxial deviator S_xx = 2, S_yy = S_zz = −1 on i, none on j, ∇W along x: the pull
+        // is m_j S_xx ∂W/∂x along x only.
+        let s = [2.0, -1.0, -1.0, 0.0, 0.0, 0.0];
+        let g = [0.5, 0.0, 0.0];
+        let f = stress_momentum(3.0, traction(&s, g), traction(&[0.0; 6], g));
         assert_eq!(f, [3.0, 0.0, 0.0]);
-        let s = [[2.0, 0.3, -0.1], [0.3, -1.0, 0.4], [-0.1, 0.4, -1.0]];
-        let (a, b) = (
-            stress_momentum(1.0, &s, [0.2, -0.7, 0.3]),
-            stress_momentum(1.0, &s, [-0.2, 0.7, -0.3]),
+        // A full pair: the force of j on i is exactly minus that of i on j (per unit mass).
+        let (si, sj) = (
+            [2.0, -1.0, -1.0, 0.3, -0.1, 0.4],
+            [-0.7, 0.2, 0.5, 0.11, 0.6, -0.25],
         );
+        let (g, gneg) = ([0.2, -0.7, 0.3], [-0.2, 0.7, -0.3]);
+        let a = stress_momentum(1.0, traction(&si, g), traction(&sj, g));
+        let b = stress_momentum(1.0, traction(&sj, gneg), traction(&si, gneg));
         for k in 0..3 {
             assert_eq!(a[k], -b[k]);
         }
+    }
+
+    #[test]
+    fn stress_pair_work_balances_stress_energy() {
+        // m_i du_i + m_j du_j + m_i v_i·dv_i + m_j v_j·dv_j = 0 for the stress terms alone.
+        let (mi, mj) = (0.9, 1.7);
+        let (vi, vj) = ([0.3, 0.1, -0.2], [-0.5, 0.4, 0.1]);
+        let si = [1.0, -0.4, -0.6, 0.2, -0.3, 0.5];
+        let sj = [-0.2, 0.7, -0.5, 0.1, 0.4, -0.6];
+        let (g, gneg) = ([0.2, -0.4, 0.7], [-0.2, 0.4, -0.7]);
+        let vij = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
+        let vji = [-vij[0], -vij[1], -vij[2]];
+        let (ti, tj) = (traction(&si, g), traction(&sj, gneg));
+        let ai = stress_momentum(mj, ti, traction(&sj, g));
+        let aj = stress_momentum(mi, tj, traction(&si, gneg));
+        let total = mi * dot(vi, ai)
+            + mj * dot(vj, aj)
+            + mi * stress_energy(mj, ti, vij)
+            + mj * stress_energy(mi, tj, vji);
+        assert!(total.abs() < 1e-15, "{total}");
     }
 
     #[test]

@@ -134,7 +134,7 @@ pub fn find_neighbours(
     let n_cells = dims[0] * dims[1] * dims[2];
 
     // Counting sort of particle indices by cell (stable: ascending index within a cell).
-    let particle_cell: Vec<usize> = position_m.iter().map(|x| flat(cell_of(x))).collect();
+    let particle_cell: Vec<usize> = position_m.par_iter().map(|x| flat(cell_of(x))).collect();
     let mut start = vec![0usize; n_cells + 1];
     for &c in &particle_cell {
         start[c + 1] += 1;
@@ -150,7 +150,7 @@ pub fn find_neighbours(
     }
     // Positions and h copied in cell order, so the candidate scan reads memory sequentially.
     let packed: Vec<[f64; 4]> = sorted
-        .iter()
+        .par_iter()
         .map(|&j| {
             let x = position_m[j as usize];
             [x[0], x[1], x[2], h_m[j as usize]]

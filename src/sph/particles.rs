@@ -4,6 +4,8 @@
 //! distension, stress, …) register named [`ModelField`]s, which are carried through snapshots and
 //! checkpoints without the core having to know what they mean.
 
+use rayon::prelude::*;
+
 /// Model-field names of the six independent components of the deviatoric stress S (Pa), in
 /// the order xx, yy, zz, xy, xz, yz. S is symmetric; the stored trace is the integrated one.
 pub const STRESS_FIELDS: [&str; 6] = [
@@ -151,6 +153,7 @@ impl Particles {
         let cols: Vec<Option<&[f64]>> = STRESS_FIELDS.iter().map(|n| self.field(n)).collect();
         let get = |c: usize, i: usize| cols[c].map_or(0.0, |v| v[i]);
         (0..self.len())
+            .into_par_iter()
             .map(|i| {
                 let (xx, yy, zz) = (get(0, i), get(1, i), get(2, i));
                 let (xy, xz, yz) = (get(3, i), get(4, i), get(5, i));
@@ -165,9 +168,7 @@ impl Particles {
         for (c, name) in STRESS_FIELDS.iter().enumerate() {
             let (a, b) = STRESS_COMPONENTS[c];
             let dst = self.field_mut(name);
-            for (d, t) in dst.iter_mut().zip(s) {
-                *d = t[a][b];
-            }
+            dst.par_iter_mut().zip(s).for_each(|(d, t)| *d = t[a][b]);
         }
     }
 

@@ -8,7 +8,7 @@
 //!
 //! i.e. `2G·dev(ε̇) + R·S − S·R`, which keeps S co-rotating with a rigidly spinning body.
 
-use super::tensor::{self, Tensor3};
+use super::tensor::{self, Sym3, Tensor3};
 
 /// Strain rate ε̇ = ½(∇v + ∇vᵀ) (1/s).
 #[inline]
@@ -41,8 +41,8 @@ pub fn deviatoric_stress_rate(s: &Tensor3, grad_v: &Tensor3, shear_modulus_pa: f
 }
 
 /// One neighbour's contribution to the SPH velocity gradient of particle i (physics.md §1):
-/// `w (v_j − v_i)^α (L_i∇_iW_ij)^β` with the weight `w` = m_j/ρ_i (computed once per pair by the
-/// caller, which also sums the correction matrix with it), where `corrected_grad_w` is L_i∇_iW_ij (or the
+/// `w (v_j − v_i)^α (L_i∇_iW_ij)^β` with the weight `w` = m_j/ρ_i (the pair loop passes m_j and
+/// divides the sum, like that of [`correction_term`], by ρ_i once per particle), where `corrected_grad_w` is L_i∇_iW_ij (or the
 /// plain kernel gradient without the correction tensor). Summed over neighbours it is
 /// `(∇v)^{αβ} = ∂v^α/∂x^β`, exact for a linear field when L_i∇W satisfies
 /// `Σ_j (m_j/ρ_i)(x_j − x_i) ⊗ L_i∇_iW_ij = I`.
@@ -61,6 +61,26 @@ pub fn velocity_gradient_term(
     corrected_grad_w: [f64; 3],
 ) -> Tensor3 {
     std::array::from_fn(|a| std::array::from_fn(|b| w * (v_j[a] - v_i[a]) * corrected_grad_w[b]))
+}
+
+/// One neighbour's contribution `w (x_j − x_i) ⊗ ∇_iW_ij` to the correction matrix M of
+/// particle i (physics.md §1), as its upper triangle: ∇_iW_ij is radial (∝ x_i − x_j), so each
+/// term, and M, is symmetric. The weight is that of [`velocity_gradient_term`].
+#[inline]
+pub fn correction_term(w: f64, x_i: [f64; 3], x_j: [f64; 3], grad_w: [f64; 3]) -> Sym3 {
+    let d = [
+        w * (x_j[0] - x_i[0]),
+        w * (x_j[1] - x_i[1]),
+        w * (x_j[2] - x_i[2]),
+    ];
+    [
+        d[0] * grad_w[0],
+        d[1] * grad_w[1],
+        d[2] * grad_w[2],
+        d[0] * grad_w[1],
+        d[0] * grad_w[2],
+        d[1] * grad_w[2],
+    ]
 }
 
 #[cfg(test)]

@@ -13,6 +13,32 @@ pub const ZERO: Tensor3 = [[0.0; 3]; 3];
 /// The identity tensor.
 pub const IDENTITY: Tensor3 = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
 
+/// A symmetric 3×3 tensor by its six independent components `[xx, yy, zz, xy, xz, yz]`: the
+/// pair loop reads and sums half the numbers of a full [`Tensor3`].
+pub type Sym3 = [f64; 6];
+
+/// The upper triangle of `a` as a [`Sym3`] (exact for a symmetric `a`).
+#[inline]
+pub fn to_sym(a: &Tensor3) -> Sym3 {
+    [a[0][0], a[1][1], a[2][2], a[0][1], a[0][2], a[1][2]]
+}
+
+/// The full tensor of a [`Sym3`].
+#[inline]
+pub fn from_sym(s: &Sym3) -> Tensor3 {
+    [[s[0], s[3], s[4]], [s[3], s[1], s[5]], [s[4], s[5], s[2]]]
+}
+
+/// Matrix–vector product `S·v` of a symmetric tensor.
+#[inline]
+pub fn sym_mul_vec(s: &Sym3, v: [f64; 3]) -> [f64; 3] {
+    [
+        s[0] * v[0] + s[3] * v[1] + s[4] * v[2],
+        s[3] * v[0] + s[1] * v[1] + s[5] * v[2],
+        s[4] * v[0] + s[5] * v[1] + s[2] * v[2],
+    ]
+}
+
 /// Trace `A^{αα}`.
 #[inline]
 pub fn trace(a: &Tensor3) -> f64 {
