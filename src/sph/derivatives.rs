@@ -12,6 +12,7 @@ use super::interactions::{
     stress_momentum, traction, viscosity_pi,
 };
 use super::kernel::Kernel;
+use super::lanes::{F64x4, Real, lane_max_or_zero, lane_sum};
 use super::material_table::{SolidMaterial, SphMaterial};
 use super::neighbours::{NeighbourError, NeighbourList, find_neighbours};
 use super::porosity::{PAlpha, deviatoric_rate};
@@ -419,98 +420,151 @@ struct PairLoop<'a> {
 }
 
 impl PairLoop<'_> {
-    /// Sums over the neighbours of `i`, in neighbour-list order (so bitwise independent of the
-    /// thread count). `STRESS` adds the deviatoric-stress terms and the velocity-gradient and
-    /// correction sums; as a compile-time switch it keeps them out of the hydro loop.
+    /// Sums over the neighbours of `i`. The list is taken four neighbours at a time, one per
+    /// lane of an [`F64x4`], each lane with its own partial sums, which are added in a fixed
+    /// order at the end ([`lane_sum`]); the result depends only on the list, not on the thread
+    /// count or the instruction set. A short last group is padded with `i` itself, whose terms
+    /// are exactly zero (x_ii = v_ii = 0, so ∇W = 0 and μ = 0). `STRESS` adds the
+    /// deviatoric-stress terms and the velocity-gradient and correction sums; as a compile-time
+    /// switch it keeps them out of the hydro loop.
     #[inline]
     fn sums<const STRESS: bool>(&self, i: usize) -> PairSums {
         let k = self.kernel;
         let pi_ = &self.packed[i];
-        let mut a = [0.0f64; 3];
-        let mut d = 0.0f64;
-        let mut e = 0.0f64;
-        let mut worst = 0.0f64;
-        // Strength: Σ m_j (v_j − v_i) ⊗ ∇W and Σ m_j (x_j − x_i) ⊗ ∇W, divided by ρ_i below.
-        let mut grad_raw = ZERO;
-        let mut m_corr: Sym3 = [0.0; 6];
+        let sp = F64x4::splat;
+        let zero = sp(0.0);
+        let half = sp(0.5);
+        let (x_i, v_i) = (pi_.x.map(sp), pi_.v.map(sp));
+        let (h_i, alpha_i, beta_i) = (sp(pi_.h), sp(pi_.alpha), sp(pi_.beta));
+        let (c_i, rho_i, balsara_i) = (sp(pi_.c), sp(pi_.rho), sp(pi_.balsara));
+        let p_i = sp(pi_.p_over_rho2);
         let s_i = if STRESS {
-            self.s_over_rho2[i]
+            self.s_over_rho2[i].map(sp)
         } else {
-            [0.0; 6]
+            [zero; 6]
         };
-        for &j in self.nl.of(i) {
-            let pj = &self.packed[j as usize];
-            let xij = sub(pi_.x, pj.x);
-            let vij = sub(pi_.v, pj.v);
+        let mut a = [zero; 3];
+        let (mut d, mut e, mut worst) = (zero, zero, zero);
+        // Strength: Σ m_j (v_j − v_i) ⊗ ∇W and Σ m_j (x_j − x_i) ⊗ ∇W, divided by ρ_i below.
+        let mut grad_raw = [[zero; 3]; 3];
+        let mut m_corr = [zero; 6];
+        for group in self.nl.of(i).chunks(4) {
+            let mut js = [i as u32; 4];
+            js[..group.len()].copy_from_slice(group);
+            let p = js.map(|j| &self.packed[j as usize]);
+            // One field of the four neighbours as a vector.
+            macro_rules! lanes {
+                ($($f:tt)+) => {
+                    F64x4::new([p[0].$($f)+, p[1].$($f)+, p[2].$($f)+, p[3].$($f)+])
+                };
+            }
+            let x_j = [lanes!(x[0]), lanes!(x[1]), lanes!(x[2])];
+            let v_j = [lanes!(v[0]), lanes!(v[1]), lanes!(v[2])];
+            let m_j = lanes!(m);
+            let xij = sub(x_i, x_j);
+            let vij = sub(v_i, v_j);
             let r2 = dot(xij, xij);
             let r = r2.sqrt();
-            let h_bar = 0.5 * (pi_.h + pj.h);
+            let h_bar = half * (h_i + lanes!(h));
             let gw = kernel_gradient(k.dw_dr(r, h_bar), xij, r);
-            let vx = dot(vij, xij);
-            let mu_ij = mu(h_bar, vx, r2);
-            let pi_ij = if mu_ij < 0.0 {
-                let alpha = 0.5 * (pi_.alpha + pj.alpha);
-                let beta = 0.5 * (pi_.beta + pj.beta);
-                let c_bar = 0.5 * (pi_.c + pj.c);
-                let rho_bar = 0.5 * (pi_.rho + pj.rho);
-                viscosity_pi(alpha, beta, c_bar, rho_bar, mu_ij)
-                    * (0.5 * (pi_.balsara + pj.balsara))
-            } else {
-                0.0
-            };
+            let mu_ij = mu(h_bar, dot(vij, xij), r2);
+            let pi_ij = viscosity_pi(
+                half * (alpha_i + lanes!(alpha)),
+                half * (beta_i + lanes!(beta)),
+                half * (c_i + lanes!(c)),
+                half * (rho_i + lanes!(rho)),
+                mu_ij,
+            ) * (half * (balsara_i + lanes!(balsara)));
             worst = worst.max(-mu_ij);
-            let f = momentum(pj.m, pi_.p_over_rho2 + pj.p_over_rho2, pi_ij, gw);
-            a[0] += f[0];
-            a[1] += f[1];
-            a[2] += f[2];
-            e += energy(pj.m, pi_.p_over_rho2, pi_ij, vij, gw);
-            if self.continuity {
-                d += continuity(pj.m_over_rho, vij, gw);
-            }
-            if let (Some(ra), Some(av)) = (self.r_art, &self.artificial) {
-                let (ri, rj) = (&ra[i], &ra[j as usize]);
-                if *ri != ZERO || *rj != ZERO {
-                    let w_dp = k.w(h_bar / av.h_factor, h_bar);
-                    let factor = av.settings.pair_factor(k.w(r, h_bar), w_dp);
-                    let fa = artificial_stress::acceleration(pj.m, factor, ri, rj, gw);
-                    a[0] += fa[0];
-                    a[1] += fa[1];
-                    a[2] += fa[2];
-                    e += artificial_stress::power(vij, fa);
-                }
-            }
+            let f = momentum(m_j, p_i + lanes!(p_over_rho2), pi_ij, gw);
+            e += energy(m_j, p_i, pi_ij, vij, gw);
+            d += continuity(lanes!(m_over_rho), vij, gw);
             if STRESS {
+                let s = js.map(|j| &self.s_over_rho2[j as usize]);
+                let s_j: [F64x4; 6] =
+                    std::array::from_fn(|c| F64x4::new([s[0][c], s[1][c], s[2][c], s[3][c]]));
                 let t_i = traction(&s_i, gw);
-                let t_j = traction(&self.s_over_rho2[j as usize], gw);
-                let fs = stress_momentum(pj.m, t_i, t_j);
-                a[0] += fs[0];
-                a[1] += fs[1];
-                a[2] += fs[2];
-                e += stress_energy(pj.m, t_i, vij);
-                grad_raw = tensor::add(&grad_raw, &velocity_gradient_term(pj.m, pi_.v, pj.v, gw));
-                let c = correction_term(pj.m, pi_.x, pj.x, gw);
-                for (s, c) in m_corr.iter_mut().zip(c) {
-                    *s += c;
+                let fs = stress_momentum(m_j, t_i, traction(&s_j, gw));
+                for c in 0..3 {
+                    a[c] += f[c] + fs[c];
+                }
+                e += stress_energy(m_j, t_i, vij);
+                let g = velocity_gradient_term(m_j, v_i, v_j, gw);
+                let m = correction_term(m_j, x_i, x_j, gw);
+                for r in 0..3 {
+                    for c in 0..3 {
+                        grad_raw[r][c] += g[r][c];
+                    }
+                }
+                for c in 0..6 {
+                    m_corr[c] += m[c];
+                }
+            } else {
+                for c in 0..3 {
+                    a[c] += f[c];
                 }
             }
         }
+        let mut acceleration = a.map(lane_sum);
+        let mut energy_rate = lane_sum(e);
+        if let Some((fa, ea)) = self.artificial_sums(i) {
+            for c in 0..3 {
+                acceleration[c] += fa[c];
+            }
+            energy_rate += ea;
+        }
         let inv_rho = 1.0 / pi_.rho;
         PairSums {
-            acceleration: a,
-            density_rate: pi_.rho * d,
-            energy_rate: e,
-            max_mu: worst,
+            acceleration,
+            density_rate: if self.continuity {
+                pi_.rho * lane_sum(d)
+            } else {
+                0.0
+            },
+            energy_rate,
+            max_mu: lane_max_or_zero(worst),
+            // The weight m_j/ρ_i of both sums.
             grad_raw: if STRESS {
-                tensor::scale(&grad_raw, inv_rho)
+                grad_raw.map(|row| row.map(|c| lane_sum(c) * inv_rho))
             } else {
                 ZERO
             },
             m_corr: if STRESS {
-                tensor::from_sym(&m_corr.map(|c| c * inv_rho))
+                tensor::from_sym(&m_corr.map(|c| lane_sum(c) * inv_rho))
             } else {
                 ZERO
             },
         }
+    }
+
+    /// The artificial-stress terms (dv_i/dt, du_i/dt) of particle `i`, summed in list order;
+    /// `None` when the run has none.
+    fn artificial_sums(&self, i: usize) -> Option<([f64; 3], f64)> {
+        let (ra, av) = (self.r_art?, self.artificial?);
+        let k = self.kernel;
+        let pi_ = &self.packed[i];
+        let ri = &ra[i];
+        let mut a = [0.0f64; 3];
+        let mut e = 0.0f64;
+        for &j in self.nl.of(i) {
+            let rj = &ra[j as usize];
+            if *ri == ZERO && *rj == ZERO {
+                continue;
+            }
+            let pj = &self.packed[j as usize];
+            let xij = sub(pi_.x, pj.x);
+            let r = dot(xij, xij).sqrt();
+            let h_bar = 0.5 * (pi_.h + pj.h);
+            let gw = kernel_gradient(k.dw_dr(r, h_bar), xij, r);
+            let w_dp = k.w(h_bar / av.h_factor, h_bar);
+            let factor = av.settings.pair_factor(k.w(r, h_bar), w_dp);
+            let fa = artificial_stress::acceleration(pj.m, factor, ri, rj, gw);
+            for c in 0..3 {
+                a[c] += fa[c];
+            }
+            e += artificial_stress::power(sub(pi_.v, pj.v), fa);
+        }
+        Some((a, e))
     }
 }
 
@@ -650,7 +704,7 @@ fn balsara_factors(
 }
 
 #[inline]
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+fn sub<T: Real>(a: [T; 3], b: [T; 3]) -> [T; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
 

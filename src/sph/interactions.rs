@@ -3,8 +3,12 @@
 //! The loops in `derivatives.rs` call these; keeping the physics apart lets later models (stress,
 //! artificial stress, porosity) add their own pair terms without touching the loops. Notation:
 //! `x_ij = x_i − x_j`, `v_ij = v_i − v_j`, `∇_i W_ij` evaluated with `h̄ = (h_i + h_j)/2`.
+//!
+//! The pair terms are generic over [`Real`]: the pair loop calls them on four neighbours at once
+//! (`lanes::F64x4`), other callers on `f64`. Conditions are selects, so the lanes agree bit for
+//! bit with scalar calls.
 
-use super::strength::tensor::{Sym3, sym_mul_vec};
+use super::lanes::Real;
 
 /// Monaghan (1992) viscosity coefficients of one material.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
@@ -43,39 +47,38 @@ pub const ETA2: f64 = 0.01;
 
 /// Dot product of two 3-vectors.
 #[inline]
-pub fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+pub fn dot<T: Real>(a: [T; 3], b: [T; 3]) -> T {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
 /// Kernel gradient ∇_i W_ij = (∂W/∂r) x_ij / r; zero for coincident particles.
 #[inline]
-pub fn kernel_gradient(dw_dr: f64, x_ij: [f64; 3], r: f64) -> [f64; 3] {
-    if r > 0.0 {
-        let s = dw_dr / r;
-        [s * x_ij[0], s * x_ij[1], s * x_ij[2]]
-    } else {
-        [0.0; 3]
-    }
+pub fn kernel_gradient<T: Real>(dw_dr: T, x_ij: [T; 3], r: T) -> [T; 3] {
+    let zero = T::splat(0.0);
+    let s = zero.lt_select(r, dw_dr / r, zero);
+    [s * x_ij[0], s * x_ij[1], s * x_ij[2]]
 }
 
 /// μ_ij = h̄ v_ij·x_ij/(r² + η²h̄²) for approaching pairs, 0 otherwise (≤ 0).
 #[inline]
-pub fn mu(h_bar: f64, vx: f64, r2: f64) -> f64 {
-    if vx < 0.0 {
-        h_bar * vx / (r2 + ETA2 * h_bar * h_bar)
-    } else {
-        0.0
-    }
+pub fn mu<T: Real>(h_bar: T, vx: T, r2: T) -> T {
+    let zero = T::splat(0.0);
+    vx.lt_select(
+        zero,
+        h_bar * vx / (r2 + T::splat(ETA2) * h_bar * h_bar),
+        zero,
+    )
 }
 
 /// Monaghan artificial viscosity Π_ij = (−α c̄ μ + β μ²)/ρ̄ (zero unless μ < 0).
 #[inline]
-pub fn viscosity_pi(alpha: f64, beta: f64, c_bar: f64, rho_bar: f64, mu_ij: f64) -> f64 {
-    if mu_ij < 0.0 {
-        (-alpha * c_bar * mu_ij + beta * mu_ij * mu_ij) / rho_bar
-    } else {
-        0.0
-    }
+pub fn viscosity_pi<T: Real>(alpha: T, beta: T, c_bar: T, rho_bar: T, mu_ij: T) -> T {
+    let zero = T::splat(0.0);
+    mu_ij.lt_select(
+        zero,
+        (-alpha * c_bar * mu_ij + beta * mu_ij * mu_ij) / rho_bar,
+        zero,
+    )
 }
 
 /// Continuity pair term (m_j/ρ_j) v_ij·∇_iW_ij; dρ_i/dt is ρ_i times the sum over j.
@@ -85,7 +88,7 @@ pub fn viscosity_pi(alpha: f64, beta: f64, c_bar: f64, rho_bar: f64, mu_ij: f64)
 /// free surface and can never turn negative (the plain Σ m_j v_ij·∇W form drives the outermost
 /// particles of an expanding gas to ρ ≤ 0 and collapses the time step).
 #[inline]
-pub fn continuity(m_over_rho_j: f64, v_ij: [f64; 3], grad_w: [f64; 3]) -> f64 {
+pub fn continuity<T: Real>(m_over_rho_j: T, v_ij: [T; 3], grad_w: [T; 3]) -> T {
     m_over_rho_j * dot(v_ij, grad_w)
 }
 
@@ -94,7 +97,7 @@ pub fn continuity(m_over_rho_j: f64, v_ij: [f64; 3], grad_w: [f64; 3]) -> f64 {
 /// `p_over_rho2_sum` is `P_i/ρ_i² + P_j/ρ_j²`, computed once per pair so that the term is
 /// exactly antisymmetric under i ↔ j (IEEE addition is commutative).
 #[inline]
-pub fn momentum(m_j: f64, p_over_rho2_sum: f64, pi_ij: f64, grad_w: [f64; 3]) -> [f64; 3] {
+pub fn momentum<T: Real>(m_j: T, p_over_rho2_sum: T, pi_ij: T, grad_w: [T; 3]) -> [T; 3] {
     let s = -m_j * (p_over_rho2_sum + pi_ij);
     [s * grad_w[0], s * grad_w[1], s * grad_w[2]]
 }
@@ -104,16 +107,21 @@ pub fn momentum(m_j: f64, p_over_rho2_sum: f64, pi_ij: f64, grad_w: [f64; 3]) ->
 /// With the momentum term above, the pair sum conserves total energy exactly in the
 /// continuous-time limit, and for inviscid flow du_i = (P_i/ρ_i²) dρ_i as thermodynamics asks.
 #[inline]
-pub fn energy(m_j: f64, p_i_over_rho2: f64, pi_ij: f64, v_ij: [f64; 3], grad_w: [f64; 3]) -> f64 {
-    m_j * (p_i_over_rho2 + 0.5 * pi_ij) * dot(v_ij, grad_w)
+pub fn energy<T: Real>(m_j: T, p_i_over_rho2: T, pi_ij: T, v_ij: [T; 3], grad_w: [T; 3]) -> T {
+    m_j * (p_i_over_rho2 + T::splat(0.5) * pi_ij) * dot(v_ij, grad_w)
 }
 
 /// Traction t = (S/ρ²)·∇_iW_ij of one particle's deviatoric stress over its density squared
-/// (`s_over_rho2`, Pa·m⁶/kg², symmetric) on the pair's kernel gradient. It is odd in ∇W bit for
+/// (`s_over_rho2`, Pa·m⁶/kg², symmetric, as [xx, yy, zz, xy, xz, yz]) on the pair's kernel gradient. It is odd in ∇W bit for
 /// bit (every product and sum changes sign exactly), which the pair terms below rely on.
 #[inline]
-pub fn traction(s_over_rho2: &Sym3, grad_w: [f64; 3]) -> [f64; 3] {
-    sym_mul_vec(s_over_rho2, grad_w)
+pub fn traction<T: Real>(s_over_rho2: &[T; 6], grad_w: [T; 3]) -> [T; 3] {
+    let (s, g) = (s_over_rho2, grad_w);
+    [
+        s[0] * g[0] + s[3] * g[1] + s[4] * g[2],
+        s[3] * g[0] + s[1] * g[1] + s[5] * g[2],
+        s[4] * g[0] + s[5] * g[1] + s[2] * g[2],
+    ]
 }
 
 /// Deviatoric-stress pair term of the momentum equation (physics.md §1, σ = −P·I + S): the
@@ -123,7 +131,7 @@ pub fn traction(s_over_rho2: &Sym3, grad_w: [f64; 3]) -> [f64; 3] {
 /// (IEEE addition commutes), so the term is exactly antisymmetric under i ↔ j and momentum is
 /// conserved.
 #[inline]
-pub fn stress_momentum(m_j: f64, t_i: [f64; 3], t_j: [f64; 3]) -> [f64; 3] {
+pub fn stress_momentum<T: Real>(m_j: T, t_i: [T; 3], t_j: [T; 3]) -> [T; 3] {
     [
         m_j * (t_i[0] + t_j[0]),
         m_j * (t_i[1] + t_j[1]),
@@ -138,7 +146,7 @@ pub fn stress_momentum(m_j: f64, t_i: [f64; 3], t_j: [f64; 3]) -> [f64; 3] {
 /// break that pairing and leak energy wherever the correction is large (free surfaces, boulder
 /// edges).
 #[inline]
-pub fn stress_energy(m_j: f64, t_i: [f64; 3], v_ij: [f64; 3]) -> f64 {
+pub fn stress_energy<T: Real>(m_j: T, t_i: [T; 3], v_ij: [T; 3]) -> T {
     -m_j * dot(v_ij, t_i)
 }
 

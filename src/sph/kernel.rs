@@ -6,6 +6,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::lanes::Real;
+
 /// Kernel family, selectable per run (`kernel = "cubic-spline" | "wendland-c2"`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
@@ -75,17 +77,18 @@ impl Kernel {
         self.sigma / self.h_pow_d(h) * self.f(q)
     }
 
-    /// Radial derivative ∂W/∂r (≤ 0); the gradient is `dw_dr · x/r`.
+    /// Radial derivative ∂W/∂r (≤ 0); the gradient is `dw_dr · x/r`. Generic over [`Real`], so
+    /// the pair loop evaluates it for four neighbours at once.
     #[inline]
-    pub fn dw_dr(&self, r: f64, h: f64) -> f64 {
+    pub fn dw_dr<T: Real>(&self, r: T, h: T) -> T {
         // One division: the pair loop calls this for every neighbour.
-        let inv_h = 1.0 / h;
+        let inv_h = T::splat(1.0) / h;
         let inv_hd1 = match self.dimension {
             1 => inv_h * inv_h,
             2 => inv_h * inv_h * inv_h,
             _ => (inv_h * inv_h) * (inv_h * inv_h),
         };
-        self.sigma * inv_hd1 * self.df(r * inv_h)
+        T::splat(self.sigma) * inv_hd1 * self.df(r * inv_h)
     }
 
     /// Shape function f(q), support q < 2.
@@ -118,34 +121,30 @@ impl Kernel {
         }
     }
 
-    /// df/dq.
+    /// df/dq. Both pieces are computed and one is selected (no branch on q), with the values of
+    /// the piecewise form.
     #[inline]
-    fn df(&self, q: f64) -> f64 {
+    fn df<T: Real>(&self, q: T) -> T {
+        let (zero, one, two) = (T::splat(0.0), T::splat(1.0), T::splat(2.0));
         match self.kind {
             KernelKind::CubicSpline => {
-                if q < 1.0 {
-                    -3.0 * q + 2.25 * q * q
-                } else if q < 2.0 {
-                    let t = 2.0 - q;
-                    -0.75 * t * t
-                } else {
-                    0.0
-                }
+                let inner = T::splat(-3.0) * q + T::splat(2.25) * q * q;
+                let t = two - q;
+                let outer = T::splat(-0.75) * t * t;
+                q.lt_select(one, inner, q.lt_select(two, outer, zero))
             }
             KernelKind::WendlandC2 => {
-                let s = 0.5 * q;
-                if s >= 1.0 {
-                    return 0.0;
-                }
-                let t = 1.0 - s;
+                let s = T::splat(0.5) * q;
+                let t = one - s;
                 // d/dq = ½ d/ds.
-                if self.dimension == 1 {
+                let d = if self.dimension == 1 {
                     // d/ds[(1−s)³(1+3s)] = −12 s (1−s)².
-                    0.5 * (-12.0 * s * t * t)
+                    T::splat(0.5) * (T::splat(-12.0) * s * t * t)
                 } else {
                     // d/ds[(1−s)⁴(1+4s)] = −20 s (1−s)³.
-                    0.5 * (-20.0 * s * t * t * t)
-                }
+                    T::splat(0.5) * (T::splat(-20.0) * s * t * t * t)
+                };
+                s.lt_select(one, d, zero)
             }
         }
     }

@@ -1,7 +1,7 @@
 //! Smoothed-particle hydrodynamics solver.
 //!
 //! Layout: [`particles`] (structure-of-arrays state), [`kernel`], [`neighbours`] (cell list),
-//! [`interactions`] (pure pair terms), [`derivatives`] (the loops), [`integrator`] (time step),
+//! [`interactions`] (pure pair terms, on the number types of [`lanes`]), [`derivatives`] (the loops), [`integrator`] (time step),
 //! [`conservation`] (diagnostics).
 
 pub mod artificial_stress;
@@ -15,6 +15,7 @@ pub mod integrator;
 pub mod interactions;
 pub mod io;
 pub mod kernel;
+pub mod lanes;
 pub mod late_stage;
 pub mod material;
 pub mod material_table;

@@ -8,7 +8,8 @@
 //!
 //! i.e. `2G·dev(ε̇) + R·S − S·R`, which keeps S co-rotating with a rigidly spinning body.
 
-use super::tensor::{self, Sym3, Tensor3};
+use super::tensor::{self, Tensor3};
+use crate::sph::lanes::Real;
 
 /// Strain rate ε̇ = ½(∇v + ∇vᵀ) (1/s).
 #[inline]
@@ -54,20 +55,20 @@ pub fn deviatoric_stress_rate(s: &Tensor3, grad_v: &Tensor3, shear_modulus_pa: f
 /// porous matrix, ρ ratio ≈ 2.5), and intact boulders gained kinetic energy from nothing while
 /// their u went negative (docs/validation.md §6, the runaway of session 3).
 #[inline]
-pub fn velocity_gradient_term(
-    w: f64,
-    v_i: [f64; 3],
-    v_j: [f64; 3],
-    corrected_grad_w: [f64; 3],
-) -> Tensor3 {
+pub fn velocity_gradient_term<T: Real>(
+    w: T,
+    v_i: [T; 3],
+    v_j: [T; 3],
+    corrected_grad_w: [T; 3],
+) -> [[T; 3]; 3] {
     std::array::from_fn(|a| std::array::from_fn(|b| w * (v_j[a] - v_i[a]) * corrected_grad_w[b]))
 }
 
 /// One neighbour's contribution `w (x_j − x_i) ⊗ ∇_iW_ij` to the correction matrix M of
-/// particle i (physics.md §1), as its upper triangle: ∇_iW_ij is radial (∝ x_i − x_j), so each
+/// particle i (physics.md §1), as its upper triangle [xx, yy, zz, xy, xz, yz]: ∇_iW_ij is radial (∝ x_i − x_j), so each
 /// term, and M, is symmetric. The weight is that of [`velocity_gradient_term`].
 #[inline]
-pub fn correction_term(w: f64, x_i: [f64; 3], x_j: [f64; 3], grad_w: [f64; 3]) -> Sym3 {
+pub fn correction_term<T: Real>(w: T, x_i: [T; 3], x_j: [T; 3], grad_w: [T; 3]) -> [T; 6] {
     let d = [
         w * (x_j[0] - x_i[0]),
         w * (x_j[1] - x_i[1]),

@@ -29,16 +29,6 @@ pub fn from_sym(s: &Sym3) -> Tensor3 {
     [[s[0], s[3], s[4]], [s[3], s[1], s[5]], [s[4], s[5], s[2]]]
 }
 
-/// Matrix–vector product `S·v` of a symmetric tensor.
-#[inline]
-pub fn sym_mul_vec(s: &Sym3, v: [f64; 3]) -> [f64; 3] {
-    [
-        s[0] * v[0] + s[3] * v[1] + s[4] * v[2],
-        s[3] * v[0] + s[1] * v[1] + s[5] * v[2],
-        s[4] * v[0] + s[5] * v[1] + s[2] * v[2],
-    ]
-}
-
 /// Trace `A^{αα}`.
 #[inline]
 pub fn trace(a: &Tensor3) -> f64 {
