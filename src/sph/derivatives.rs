@@ -202,35 +202,27 @@ pub fn evaluate_with_models(
             .collect(),
     };
 
-    let (mut pressure, mut sound): (Vec<f64>, Vec<f64>) = (0..n)
+    // EOS; for a porous particle, α projected onto the crush curve at this state and the porous
+    // P and c instead (P-α evaluates the EOS itself, so the dense call would be wasted).
+    let (state_pc, alpha): (Vec<(f64, f64)>, Vec<f64>) = (0..n)
         .into_par_iter()
         .map(|i| {
-            materials[state.material[i] as usize]
-                .pressure_sound_speed(density[i], state.internal_energy_jkg[i])
+            let mat = &materials[state.material[i] as usize];
+            let u = state.internal_energy_jkg[i];
+            match porosity
+                .as_ref()
+                .and_then(|pv| Some((pv.distension[i], pv.model(state.material[i])?)))
+            {
+                Some((alpha, pa)) => {
+                    let st = pa.update(alpha, density[i], u, &mat.eos);
+                    ((st.pressure_pa, st.sound_speed_ms), st.alpha)
+                }
+                None => (mat.pressure_sound_speed(density[i], u), 1.0),
+            }
         })
         .unzip();
-    // Porosity: α projected onto the crush curve at this state, and the porous P and c.
-    let distension: Option<Vec<f64>> = porosity.map(|pv| {
-        (&mut pressure[..], &mut sound[..])
-            .into_par_iter()
-            .enumerate()
-            .map(|(i, (p, c))| match pv.model(state.material[i]) {
-                Some(pa) => {
-                    let eos = &materials[state.material[i] as usize].eos;
-                    let st = pa.update(
-                        pv.distension[i],
-                        density[i],
-                        state.internal_energy_jkg[i],
-                        eos,
-                    );
-                    *p = st.pressure_pa;
-                    *c = st.sound_speed_ms;
-                    st.alpha
-                }
-                None => 1.0,
-            })
-            .collect()
-    });
+    let (mut pressure, sound): (Vec<f64>, Vec<f64>) = state_pc.into_par_iter().unzip();
+    let distension: Option<Vec<f64>> = porosity.map(|_| alpha);
 
     // Strength: P after the model's tension treatment, S returned onto the yield surface.
     let returned: Option<Vec<Tensor3>> = stress.map(|sv| {

@@ -959,17 +959,24 @@ impl Simulation {
             Vec::new()
         };
         let (rho, u, mat) = (&p.density_kgm3, &p.internal_energy_jkg, &p.material);
+        // Porous particles are left to P-α below, which evaluates the EOS itself.
+        let models = &self.porosity;
+        let by_p_alpha = |i: usize| {
+            !alpha.is_empty() && models.get(mat[i] as usize).is_some_and(Option::is_some)
+        };
         (&mut p.pressure_pa[..], &mut p.sound_speed_ms[..])
             .into_par_iter()
             .enumerate()
             .for_each(|(i, (pr, c))| {
+                if by_p_alpha(i) {
+                    return;
+                }
                 let (pp, cc) = mats[mat[i] as usize].pressure_sound_speed(rho[i], u[i]);
                 *pr = pp;
                 *c = cc;
             });
         if porous {
             // α ← min(α, α_crush(P_s(αρ, u)/α)) at the corrected state: compaction only.
-            let models = &self.porosity;
             (
                 &mut p.pressure_pa[..],
                 &mut p.sound_speed_ms[..],

@@ -225,10 +225,17 @@ impl PAlpha {
         };
         let g = |alpha: f64| alpha - self.crush_alpha(state(alpha).0);
         let alpha_old = alpha_old.max(1.0);
-        let g_old = g(alpha_old);
-        let alpha = if g_old <= 0.0 {
-            alpha_old
-        } else {
+        let at_old = state(alpha_old);
+        let g_old = alpha_old - self.crush_alpha(at_old.0);
+        if g_old <= 0.0 {
+            // Not compacting: the state at the old α is the answer (one EOS call).
+            return PAlphaState {
+                alpha: alpha_old,
+                pressure_pa: at_old.0,
+                sound_speed_ms: self.sound_speed(alpha_old, at_old.1),
+            };
+        }
+        let alpha = {
             let (mut lo, mut g_lo) = (1.0, g(1.0));
             let (mut hi, mut g_hi) = (alpha_old, g_old);
             if g_lo >= 0.0 {
