@@ -1,7 +1,8 @@
 //! The loops of the right-hand side: neighbours → (summation density) → EOS → (Balsara) →
 //! pair sums of continuity, momentum and energy. The pair physics lives in `interactions.rs`.
 //!
-//! Every per-particle sum runs on one thread over its neighbour list in list order, so the
+//! Every per-particle sum runs on one thread over its neighbour list in list order (four
+//! neighbours at a time, one per vector lane, the lane sums added in a fixed order), so the
 //! result is bitwise independent of the number of threads.
 
 use rayon::prelude::*;
