@@ -796,6 +796,157 @@ mod tests {
         }
     }
 
+    /// The four-lane pair loop against a plain sequential sum of the scalar pair terms on a
+    /// random cloud, whose neighbour counts are mostly not multiples of four (so the padded last
+    /// group is exercised), with deviatoric stress: the lanes only reorder the sums, so every
+    /// rate agrees to rounding, relative to the sum of the magnitudes of its terms.
+    #[test]
+    fn lane_loop_matches_sequential_scalar_sums() {
+        use crate::sph::eos::{Eos, EquationOfState, Murnaghan};
+        use crate::sph::interactions::ViscosityParams;
+        use crate::sph::strength::{StrengthModel, VonMises};
+        use rand::rngs::StdRng;
+        use rand::{RngExt, SeedableRng};
+        let mut rng = StdRng::seed_from_u64(11);
+        let n = 400;
+        let x: Vec<[f64; 3]> = (0..n)
+            .map(|_| [(); 3].map(|_| rng.random::<f64>()))
+            .collect();
+        let v: Vec<[f64; 3]> = (0..n)
+            .map(|_| [(); 3].map(|_| rng.random_range(-1.0..1.0)))
+            .collect();
+        let h: Vec<f64> = (0..n).map(|_| rng.random_range(0.06..0.12)).collect();
+        let m: Vec<f64> = (0..n).map(|_| rng.random_range(0.5..1.5)).collect();
+        let rho: Vec<f64> = (0..n).map(|_| rng.random_range(2600.0..2800.0)).collect();
+        let u = vec![1e5; n];
+        let s: Vec<Tensor3> = (0..n)
+            .map(|_| {
+                let c = [(); 6].map(|_| rng.random_range(-1e6..1e6));
+                tensor::from_sym(&c)
+            })
+            .collect();
+        let eos = Eos::Murnaghan(Murnaghan {
+            rho0_kgm3: 2700.0,
+            k0_pa: 26.7e9,
+            n: 5.5,
+            rho_limit: 0.0,
+        });
+        let materials = [SphMaterial {
+            name: "rock".into(),
+            eos: eos.clone(),
+            viscosity: ViscosityParams::default(),
+        }];
+        let solid = SolidMaterial {
+            shear_modulus_pa: 22.7e9,
+            strength: StrengthModel::VonMises(VonMises {
+                yield_strength_pa: 1e12,
+            }),
+            damage: 0.0,
+            fracture: None,
+        };
+        let solids = [Some(solid.clone())];
+        let k = Kernel::new(KernelKind::CubicSpline, 3);
+        let cfg = RhsConfig {
+            kernel: k,
+            density_mode: DensityMode::Continuity,
+            max_neighbours: 400,
+        };
+        let material = vec![0u16; n];
+        let state = StateView {
+            position_m: &x,
+            velocity_ms: &v,
+            mass_kg: &m,
+            density_kgm3: &rho,
+            internal_energy_jkg: &u,
+            smoothing_length_m: &h,
+            material: &material,
+        };
+        let view = StressView {
+            deviatoric_stress_pa: &s,
+            solids: &solids,
+            damage: &[],
+        };
+        let got = evaluate_with_stress(&state, Some(view), &materials, &cfg).unwrap();
+
+        let nl = find_neighbours(&x, &h, 3, 400).unwrap();
+        let counts: Vec<usize> = (0..n).map(|i| nl.of(i).len()).collect();
+        assert!(counts.iter().filter(|&&c| c % 4 != 0).count() > n / 2);
+        assert!(counts.iter().all(|&c| c > 0), "{counts:?}");
+        let ps: Vec<(f64, f64, Tensor3)> = (0..n)
+            .map(|i| {
+                let (p, c) = eos.pressure_sound_speed(rho[i], u[i]);
+                let (p, s) = limit_and_return(&solid, 0.0, p, &s[i], rho[i]);
+                (p, c, s)
+            })
+            .collect();
+        let sr = |i: usize| tensor::to_sym(&ps[i].2).map(|c| c / (rho[i] * rho[i]));
+        let close = |a: f64, b: f64, scale: f64| (a - b).abs() <= 1e-12 * scale;
+        for i in 0..n {
+            let (mut a, mut a_abs) = ([0.0; 3], [0.0; 3]);
+            let (mut e, mut e_abs, mut d, mut d_abs, mut worst) = (0.0, 0.0, 0.0, 0.0, 0.0f64);
+            let (mut g, mut mc) = (ZERO, [0.0; 6]);
+            for &j in nl.of(i) {
+                let j = j as usize;
+                let xij = sub(x[i], x[j]);
+                let vij = sub(v[i], v[j]);
+                let r2 = dot(xij, xij);
+                let r = r2.sqrt();
+                let hb = 0.5 * (h[i] + h[j]);
+                let gw = kernel_gradient(k.dw_dr(r, hb), xij, r);
+                let mu_ij = mu(hb, dot(vij, xij), r2);
+                let c_bar = 0.5 * (ps[i].1 + ps[j].1);
+                let pi_ij = viscosity_pi(1.0, 2.0, c_bar, 0.5 * (rho[i] + rho[j]), mu_ij);
+                worst = worst.max(-mu_ij);
+                let (pi_r, pj_r) = (ps[i].0 / (rho[i] * rho[i]), ps[j].0 / (rho[j] * rho[j]));
+                let f = momentum(m[j], pi_r + pj_r, pi_ij, gw);
+                let t_i = traction(&sr(i), gw);
+                let fs = stress_momentum(m[j], t_i, traction(&sr(j), gw));
+                for c in 0..3 {
+                    a[c] += f[c] + fs[c];
+                    a_abs[c] += f[c].abs() + fs[c].abs();
+                }
+                let de = energy(m[j], pi_r, pi_ij, vij, gw) + stress_energy(m[j], t_i, vij);
+                e += de;
+                e_abs += de.abs();
+                let dd = continuity(m[j] / rho[j], vij, gw);
+                d += dd;
+                d_abs += dd.abs();
+                g = tensor::add(&g, &velocity_gradient_term(m[j], v[i], v[j], gw));
+                for (sum, c) in mc.iter_mut().zip(correction_term(m[j], x[i], x[j], gw)) {
+                    *sum += c;
+                }
+            }
+            for c in 0..3 {
+                assert!(
+                    close(got.acceleration_ms2[i][c], a[c], a_abs[c]),
+                    "a {i} {c}"
+                );
+            }
+            assert!(close(got.energy_rate[i], e, e_abs), "du/dt {i}");
+            assert!(
+                close(got.density_rate[i], rho[i] * d, rho[i] * d_abs),
+                "drho/dt {i}"
+            );
+            assert_eq!(got.max_mu_ms[i], worst, "max mu {i}");
+            let grad = corrected_velocity_gradient(
+                &tensor::scale(&g, 1.0 / rho[i]),
+                &tensor::from_sym(&mc.map(|c| c / rho[i])),
+                3,
+            );
+            let want = deviatoric_stress_rate(&ps[i].2, &grad, solid.shear_modulus_pa);
+            let scale = want.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
+            for r in 0..3 {
+                for c in 0..3 {
+                    let gotv = got.stress_rate[i][r][c];
+                    assert!(
+                        (gotv - want[r][c]).abs() <= 1e-9 * scale,
+                        "dS/dt {i} {r}{c}"
+                    );
+                }
+            }
+        }
+    }
+
     /// G_raw and M of particle `i` of a cloud, as the pair loop sums them.
     fn sums(x: &[[f64; 3]], v: &[[f64; 3]], i: usize, h: f64, k: &Kernel) -> (Tensor3, Tensor3) {
         let (mut g, mut m) = (ZERO, ZERO);
