@@ -935,14 +935,12 @@ mod tests {
             );
             let want = deviatoric_stress_rate(&ps[i].2, &grad, solid.shear_modulus_pa);
             let scale = want.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
-            for r in 0..3 {
-                for c in 0..3 {
-                    let gotv = got.stress_rate[i][r][c];
-                    assert!(
-                        (gotv - want[r][c]).abs() <= 1e-9 * scale,
-                        "dS/dt {i} {r}{c}"
-                    );
-                }
+            for (gotv, w) in got.stress_rate[i]
+                .iter()
+                .flatten()
+                .zip(want.iter().flatten())
+            {
+                assert!((gotv - w).abs() <= 1e-9 * scale, "dS/dt {i}: {gotv} {w}");
             }
         }
     }
