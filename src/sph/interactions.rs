@@ -112,8 +112,9 @@ pub fn energy<T: Real>(m_j: T, p_i_over_rho2: T, pi_ij: T, v_ij: [T; 3], grad_w:
 }
 
 /// Traction t = (S/ρ²)·∇_iW_ij of one particle's deviatoric stress over its density squared
-/// (`s_over_rho2`, Pa·m⁶/kg², symmetric, as [xx, yy, zz, xy, xz, yz]) on the pair's kernel gradient. It is odd in ∇W bit for
-/// bit (every product and sum changes sign exactly), which the pair terms below rely on.
+/// (`s_over_rho2`, Pa·m⁶/kg², symmetric, as [xx, yy, zz, xy, xz, yz]) on the pair's kernel
+/// gradient. It is odd in ∇W bit for bit (every product and sum changes sign exactly), which the
+/// pair terms below rely on.
 #[inline]
 pub fn traction<T: Real>(s_over_rho2: &[T; 6], grad_w: [T; 3]) -> [T; 3] {
     let (s, g) = (s_over_rho2, grad_w);

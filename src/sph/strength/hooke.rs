@@ -43,9 +43,10 @@ pub fn deviatoric_stress_rate(s: &Tensor3, grad_v: &Tensor3, shear_modulus_pa: f
 
 /// One neighbour's contribution to the SPH velocity gradient of particle i (physics.md §1):
 /// `w (v_j − v_i)^α (L_i∇_iW_ij)^β` with the weight `w` = m_j/ρ_i (the pair loop passes m_j and
-/// divides the sum, like that of [`correction_term`], by ρ_i once per particle), where `corrected_grad_w` is L_i∇_iW_ij (or the
-/// plain kernel gradient without the correction tensor). Summed over neighbours it is
-/// `(∇v)^{αβ} = ∂v^α/∂x^β`, exact for a linear field when L_i∇W satisfies
+/// divides the sum, like that of [`correction_term`], by ρ_i once per particle), where
+/// `corrected_grad_w` is L_i∇_iW_ij (or the plain kernel gradient without the correction
+/// tensor). Summed over neighbours it is `(∇v)^{αβ} = ∂v^α/∂x^β`, exact for a linear field when
+/// L_i∇W satisfies
 /// `Σ_j (m_j/ρ_i)(x_j − x_i) ⊗ L_i∇_iW_ij = I`.
 ///
 /// The weight is m_j/ρ_i (Benz & Asphaug 1994), not the volume m_j/ρ_j: the stress work that
@@ -65,8 +66,9 @@ pub fn velocity_gradient_term<T: Real>(
 }
 
 /// One neighbour's contribution `w (x_j − x_i) ⊗ ∇_iW_ij` to the correction matrix M of
-/// particle i (physics.md §1), as its upper triangle [xx, yy, zz, xy, xz, yz]: ∇_iW_ij is radial (∝ x_i − x_j), so each
-/// term, and M, is symmetric. The weight is that of [`velocity_gradient_term`].
+/// particle i (physics.md §1), as its upper triangle [xx, yy, zz, xy, xz, yz]: ∇_iW_ij is radial
+/// (∝ x_i − x_j), so each term, and M, is symmetric. The weight is that of
+/// [`velocity_gradient_term`].
 #[inline]
 pub fn correction_term<T: Real>(w: T, x_i: [T; 3], x_j: [T; 3], grad_w: [T; 3]) -> [T; 6] {
     let d = [
