@@ -712,14 +712,10 @@ mod tests {
     use super::*;
     use crate::sph::kernel::KernelKind;
 
-    /// Two particles of a stretched Murnaghan solid (P < 0), at rest: the artificial-stress
-    /// pair term must be exactly m f_ijⁿ (R_i + R_j)·∇W with R_xx = −ε(−P)/ρ², antisymmetric,
-    /// absent in compression, and a disabled setting must leave every bit unchanged.
-    #[test]
-    fn artificial_stress_pair_term_by_hand() {
-        use crate::sph::eos::{Eos, EquationOfState, Murnaghan};
+    /// Murnaghan basalt (K = 26.7 GPa, n = 5.5) as the single material of a test run.
+    fn rock() -> (crate::sph::eos::Eos, [SphMaterial; 1]) {
+        use crate::sph::eos::{Eos, Murnaghan};
         use crate::sph::interactions::ViscosityParams;
-        let k = Kernel::new(KernelKind::CubicSpline, 1);
         let eos = Eos::Murnaghan(Murnaghan {
             rho0_kgm3: 2700.0,
             k0_pa: 26.7e9,
@@ -731,6 +727,17 @@ mod tests {
             eos: eos.clone(),
             viscosity: ViscosityParams::default(),
         }];
+        (eos, materials)
+    }
+
+    /// Two particles of a stretched Murnaghan solid (P < 0), at rest: the artificial-stress
+    /// pair term must be exactly m f_ijⁿ (R_i + R_j)·∇W with R_xx = −ε(−P)/ρ², antisymmetric,
+    /// absent in compression, and a disabled setting must leave every bit unchanged.
+    #[test]
+    fn artificial_stress_pair_term_by_hand() {
+        use crate::sph::eos::EquationOfState;
+        let k = Kernel::new(KernelKind::CubicSpline, 1);
+        let (eos, materials) = rock();
         let cfg = RhsConfig {
             kernel: k,
             density_mode: DensityMode::Continuity,
@@ -802,8 +809,7 @@ mod tests {
     /// rate agrees to rounding, relative to the sum of the magnitudes of its terms.
     #[test]
     fn lane_loop_matches_sequential_scalar_sums() {
-        use crate::sph::eos::{Eos, EquationOfState, Murnaghan};
-        use crate::sph::interactions::ViscosityParams;
+        use crate::sph::eos::EquationOfState;
         use crate::sph::strength::{StrengthModel, VonMises};
         use rand::rngs::StdRng;
         use rand::{RngExt, SeedableRng};
@@ -825,17 +831,7 @@ mod tests {
                 tensor::from_sym(&c)
             })
             .collect();
-        let eos = Eos::Murnaghan(Murnaghan {
-            rho0_kgm3: 2700.0,
-            k0_pa: 26.7e9,
-            n: 5.5,
-            rho_limit: 0.0,
-        });
-        let materials = [SphMaterial {
-            name: "rock".into(),
-            eos: eos.clone(),
-            viscosity: ViscosityParams::default(),
-        }];
+        let (eos, materials) = rock();
         let solid = SolidMaterial {
             shear_modulus_pa: 22.7e9,
             strength: StrengthModel::VonMises(VonMises {
