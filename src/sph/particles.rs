@@ -6,6 +6,8 @@
 
 use rayon::prelude::*;
 
+use super::strength::tensor;
+
 /// Model-field names of the six independent components of the deviatoric stress S (Pa), in
 /// the order xx, yy, zz, xy, xz, yz. S is symmetric; the stored trace is the integrated one.
 pub const STRESS_FIELDS: [&str; 6] = [
@@ -154,11 +156,8 @@ impl Particles {
         let get = |c: usize, i: usize| cols[c].map_or(0.0, |v| v[i]);
         (0..self.len())
             .into_par_iter()
-            .map(|i| {
-                let (xx, yy, zz) = (get(0, i), get(1, i), get(2, i));
-                let (xy, xz, yz) = (get(3, i), get(4, i), get(5, i));
-                [[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]
-            })
+            // STRESS_FIELDS are in the component order of `tensor::Sym3`.
+            .map(|i| tensor::from_sym(&std::array::from_fn(|c| get(c, i))))
             .collect()
     }
 
