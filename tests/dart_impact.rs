@@ -126,3 +126,60 @@ fn tiny_dart_run_conserves_momentum_and_resumes_bit_for_bit() {
         );
     }
 }
+
+/// The graded example builds a target refined about the impact point (docs/validation.md §9),
+/// and a misspelt key in its grading table is an error that names the key.
+#[test]
+fn graded_example_refines_the_impact_site() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let path = root.join("examples/dart-graded.toml");
+    let s = ejecta::sph::scenario::Scenario::load(&path).unwrap();
+    let setup = s.build(&path, root).unwrap();
+    let t = setup.target.as_ref().unwrap();
+    assert_eq!(t.finest_spacing_m, 1.0);
+    assert!((6.0..6.3).contains(&t.spacing_m), "{}", t.spacing_m);
+    // ≈ 2.3× the coarse preset's 8 031 particles (2π (r0/s0)³ ln(s_far/s0) more in the half-space).
+    assert!(
+        (15_000..22_000).contains(&t.particle_count),
+        "{}",
+        t.particle_count
+    );
+    let p = &setup.particles;
+    let total: f64 = p.mass_kg.iter().sum();
+    assert!((total / t.mass_kg - 1.0).abs() < 1e-12);
+    // Particles within 2 m of the impact point are 1 m particles (1 760 kg), 6 000× lighter than
+    // a coarse one.
+    let near: Vec<f64> = (0..p.len())
+        .filter(|&i| {
+            let x = p.position_m[i];
+            x[0].hypot(x[1]).hypot(x[2] - 58.0) < 2.0
+        })
+        .map(|i| p.mass_kg[i])
+        .collect();
+    assert!(
+        near.len() >= 8,
+        "{} particles near the impact point",
+        near.len()
+    );
+    assert!(
+        near.iter().all(|&m| (m / 1760.0 - 1.0).abs() < 0.3),
+        "{near:?}"
+    );
+
+    let text = std::fs::read_to_string(&path).unwrap();
+    let bad = text.replace(
+        "core_radius_m = 10.0",
+        "core_radius_m = 10.0\ncore_raduis_m = 9.0",
+    );
+    assert_ne!(bad, text);
+    let tmp = tempfile::tempdir().unwrap();
+    let bad_path = tmp.path().join("graded.toml");
+    std::fs::write(&bad_path, bad).unwrap();
+    let err = ejecta::sph::scenario::Scenario::load(&bad_path)
+        .expect_err("an unknown key is rejected")
+        .to_string();
+    assert!(
+        err.contains("core_raduis_m") && err.contains("graded.toml"),
+        "{err}"
+    );
+}

@@ -8,15 +8,19 @@
 //! density, ρ = ρ_g (1 − φ_m) for matrix and ρ_g (1 − φ_b) for boulders, so the built target's
 //! mass and bulk density are exact sums over its particles. For comparison the analytic
 //! ρ_B = ρ_g[(1 − φ_b) f_b + (1 − φ_m)(1 − f_b)] at the requested f_b and the analytic ellipsoid
-//! volume are reported too.
+//! volume are reported too. A graded target (`grading`, [`graded`]) replaces the lattice by
+//! shells refined about the impact point; each particle then stands for its own cell volume, and
+//! the sums stay exact.
 
 pub mod boulders;
 pub mod ellipsoid;
+pub mod graded;
 
 use std::path::Path;
 
 use boulders::{Boulder, BoulderSfd, pack};
 use ellipsoid::{Ellipsoid, Lattice};
+use graded::Grading;
 
 /// Material index of matrix particles.
 pub const MATRIX: u8 = 0;
@@ -102,6 +106,9 @@ pub struct TargetSpec {
     /// A sphere no boulder may intersect, e.g. about the impact point (none by default).
     #[serde(default)]
     pub boulder_free_zone: Option<BoulderFreeZone>,
+    /// Graded resolution about the impact point (none by default: a uniform lattice).
+    #[serde(default)]
+    pub grading: Option<Grading>,
 }
 
 /// A sphere kept free of boulders (`[initial.target.boulder_free_zone]`).
@@ -201,6 +208,14 @@ impl TargetSpec {
                 });
             }
         }
+        if self.grading.is_some() && self.boulder_volume_fraction > 0.0 {
+            return Err(TargetError::Invalid {
+                key: "grading",
+                value: self.boulder_volume_fraction,
+                requirement: "a graded target holds no boulders yet (boulder packing counts \
+                              volume on the uniform lattice): set boulder_volume_fraction = 0",
+            });
+        }
         self.sfd.validate()
     }
 
@@ -226,11 +241,13 @@ pub struct Target {
     pub boulders: Vec<Boulder>,
     /// Boulders drawn but dropped for lack of room.
     pub dropped_boulders: usize,
-    /// Lattice spacing s (m).
+    /// Lattice spacing s (m); with a grading, the far-field spacing.
     pub spacing_m: f64,
+    /// Smallest spacing (m): s, or the grading's s0 at the impact point.
+    pub finest_spacing_m: f64,
     /// Density of each material (kg/m³), indexed by material index.
     pub material_density_kgm3: [f64; 2],
-    /// Discrete volume N s³ (m³).
+    /// Discrete volume: the sum of the particles' cell volumes (N s³ on the lattice) (m³).
     pub volume_m3: f64,
     /// Analytic ellipsoid volume 4πabc/3 (m³).
     pub analytic_volume_m3: f64,
@@ -254,6 +271,37 @@ pub fn build(spec: &TargetSpec) -> Result<Target, TargetError> {
     };
     let lattice = Lattice::fill(&e, spec.particle_count)?;
     let s = lattice.spacing_m;
+    let rho = [
+        spec.grain_density_kgm3 * (1.0 - spec.matrix_porosity),
+        spec.grain_density_kgm3 * (1.0 - spec.boulder_porosity),
+    ];
+    let analytic_rho = spec.analytic_bulk_density_kgm3(spec.boulder_volume_fraction);
+    if let Some(g) = &spec.grading {
+        // The lattice only fixed the far-field spacing; validation ruled out boulders.
+        let points = graded::fill(&e, s, g)?;
+        let n = points.positions_m.len();
+        let masses_kg: Vec<f64> = points.volumes_m3.iter().map(|v| rho[0] * v).collect();
+        let mass_kg: f64 = masses_kg.iter().sum();
+        let volume_m3: f64 = points.volumes_m3.iter().sum();
+        return Ok(Target {
+            positions_m: points.positions_m,
+            masses_kg,
+            material: vec![MATRIX; n],
+            boulder_id: vec![None; n],
+            boulders: Vec::new(),
+            dropped_boulders: 0,
+            spacing_m: s,
+            finest_spacing_m: g.spacing_m,
+            material_density_kgm3: rho,
+            volume_m3,
+            analytic_volume_m3: e.volume_m3(),
+            boulder_volume_fraction: 0.0,
+            mass_kg,
+            bulk_density_kgm3: mass_kg / volume_m3,
+            analytic_bulk_density_kgm3: analytic_rho,
+            analytic_mass_kg: analytic_rho * e.volume_m3(),
+        });
+    }
     if spec.boulder_volume_fraction > 0.0 && spec.sfd.d_min_m < spec.min_boulder_spacings * s {
         return Err(TargetError::Unresolved {
             d_min_m: spec.sfd.d_min_m,
@@ -271,10 +319,6 @@ pub fn build(spec: &TargetSpec) -> Result<Target, TargetError> {
         spec.max_attempts_per_boulder,
         spec.boulder_free_zone.as_ref(),
     )?;
-    let rho = [
-        spec.grain_density_kgm3 * (1.0 - spec.matrix_porosity),
-        spec.grain_density_kgm3 * (1.0 - spec.boulder_porosity),
-    ];
     let cell = s.powi(3);
     let material: Vec<u8> = packing
         .owner
@@ -284,7 +328,6 @@ pub fn build(spec: &TargetSpec) -> Result<Target, TargetError> {
     let masses_kg: Vec<f64> = material.iter().map(|&m| rho[m as usize] * cell).collect();
     let mass_kg: f64 = masses_kg.iter().sum();
     let volume_m3 = lattice.len() as f64 * cell;
-    let analytic_rho = spec.analytic_bulk_density_kgm3(spec.boulder_volume_fraction);
     Ok(Target {
         material,
         masses_kg,
@@ -292,6 +335,7 @@ pub fn build(spec: &TargetSpec) -> Result<Target, TargetError> {
         boulders: packing.boulders,
         dropped_boulders: packing.dropped,
         spacing_m: s,
+        finest_spacing_m: s,
         material_density_kgm3: rho,
         volume_m3,
         analytic_volume_m3: e.volume_m3(),
@@ -326,6 +370,7 @@ mod tests {
             max_attempts_per_boulder: 2000,
             min_boulder_spacings: 3.0,
             boulder_free_zone: None,
+            grading: None,
         }
     }
 
@@ -458,6 +503,40 @@ mod tests {
         assert!(matches!(
             build(&s),
             Err(TargetError::FractionUnreachable { .. })
+        ));
+    }
+
+    #[test]
+    fn a_graded_target_refines_the_impact_site_and_keeps_exact_budgets() {
+        let mut spec = small(0.0, 1);
+        spec.particle_count = 20_000;
+        let uniform = build(&spec).unwrap();
+        spec.grading = Some(Grading {
+            centre_m: [0.0, 0.0, 20.0],
+            spacing_m: 0.3,
+            core_radius_m: 1.5,
+        });
+        let t = build(&spec).unwrap();
+        assert_eq!(t.spacing_m, uniform.spacing_m);
+        assert_eq!(t.finest_spacing_m, 0.3);
+        assert!(t.positions_m.len() > uniform.positions_m.len());
+        // Mass is the exact sum, the bulk density the matrix's, the volume the ellipsoid's.
+        assert_eq!(t.mass_kg, t.masses_kg.iter().sum::<f64>());
+        assert!((t.bulk_density_kgm3 / t.material_density_kgm3[0] - 1.0).abs() < 1e-12);
+        assert!((t.volume_m3 / t.analytic_volume_m3 - 1.0).abs() < 1e-2);
+        // The lightest particles sit at the impact site, the heaviest far from it.
+        let lightest = (0..t.masses_kg.len())
+            .min_by(|&a, &b| t.masses_kg[a].total_cmp(&t.masses_kg[b]))
+            .unwrap();
+        let depth = 20.0 - t.positions_m[lightest][2];
+        assert!(depth < 1.5, "lightest particle {depth} m below the top");
+        let heaviest = t.masses_kg.iter().copied().fold(0.0, f64::max);
+        assert!((heaviest / uniform.masses_kg[0] - 1.0).abs() < 0.35);
+        // Boulders cannot be packed into a graded target yet: an error naming the key.
+        spec.boulder_volume_fraction = 0.2;
+        assert!(matches!(
+            build(&spec),
+            Err(TargetError::Invalid { key: "grading", .. })
         ));
     }
 

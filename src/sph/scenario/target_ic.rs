@@ -15,13 +15,15 @@ use crate::target::{BOULDER, build};
 pub struct TargetSummary {
     /// Particles in the target.
     pub particle_count: usize,
-    /// Lattice spacing (m).
+    /// Lattice spacing (m); with a grading, the far-field spacing.
     pub spacing_m: f64,
+    /// Smallest spacing (m): the lattice spacing, or the grading's at the impact point.
+    pub finest_spacing_m: f64,
     /// Exact mass, Σ m (kg).
     pub mass_kg: f64,
     /// Exact bulk density, mass / discrete volume (kg/m³).
     pub bulk_density_kgm3: f64,
-    /// Discrete volume N s³ (m³).
+    /// Discrete volume, the sum of the particle cells (m³).
     pub volume_m3: f64,
     /// Achieved boulder volume fraction.
     pub boulder_volume_fraction: f64,
@@ -96,6 +98,7 @@ pub(crate) fn generate(
     let summary = TargetSummary {
         particle_count: p.len(),
         spacing_m: t.spacing_m,
+        finest_spacing_m: t.finest_spacing_m,
         mass_kg: t.mass_kg,
         bulk_density_kgm3: t.bulk_density_kgm3,
         volume_m3: t.volume_m3,

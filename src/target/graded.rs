@@ -1,0 +1,232 @@
+//! Graded resolution: particles on spherical shells about a refinement centre (the impact
+//! point), with a spacing that grows with distance (projectile-resolution.md, option 1):
+//!
+//! s(r) = min(s_far, s0 · max(1, r / r0)).
+//!
+//! A uniform lattice cannot resolve a DART-sized projectile anywhere (a coarse particle is
+//! 10⁴ times its mass); grading puts s0 at the impact point and reaches the uniform far-field
+//! spacing s_far at r = r0 s_far / s0, at a cost of ≈ 2π (r0/s0)³ ln(s_far/s0) extra particles in
+//! a half-space.
+//!
+//! Shell k covers the radii [b_k, b_{k+1}] with b_{k+1} = b_k + s(b_k + s(b_k)/2) and holds
+//! N_k = round(V_k / s_k³) points (V_k the shell's volume, s_k its thickness) on a Fibonacci
+//! spiral at the mid radius, each standing for V_k / N_k: the cells partition space exactly, so
+//! the volumes of the points kept inside the ellipsoid sum to its volume up to the surface
+//! discretisation. Each shell's spiral is turned by the golden angle relative to the previous
+//! one so that points of neighbouring shells do not line up. Everything is deterministic (no
+//! random numbers); the arrangement is irregular at the particle scale, like a glass, and the
+//! scenario's relaxation smooths it.
+//!
+//! Neighbouring shells differ in thickness by a factor 1 + s0/r0 at most, so r0 ≥ 5 s0 (the
+//! validated minimum) keeps the mass ratio of neighbouring particles below (6/5)³ ≈ 1.7: SPH
+//! needs smooth mass ratios (≲ 2) between neighbours.
+
+use super::TargetError;
+use super::ellipsoid::Ellipsoid;
+
+/// Least r0 / s0: neighbouring shells then differ in thickness by ≤ 20 %, in mass by ≤ 1.73.
+pub const MIN_CORE_SPACINGS: f64 = 5.0;
+
+/// `[initial.target.grading]`: where and how finely a target is refined.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Grading {
+    /// Refinement centre (m), in the target's frame: the impact point.
+    pub centre_m: [f64; 3],
+    /// Spacing s0 at the centre (m), below the far-field spacing.
+    pub spacing_m: f64,
+    /// Radius r0 of the core of uniform spacing s0 (m), ≥ 5 s0.
+    pub core_radius_m: f64,
+}
+
+impl Grading {
+    /// Checks the values against the far-field spacing `far_spacing_m`.
+    pub fn validate(&self, far_spacing_m: f64) -> Result<(), TargetError> {
+        let invalid = |value, requirement| {
+            Err(TargetError::Invalid {
+                key: "grading",
+                value,
+                requirement,
+            })
+        };
+        if let Some(&c) = self.centre_m.iter().find(|c| !c.is_finite()) {
+            return invalid(c, "centre_m must be finite");
+        }
+        let s0 = self.spacing_m;
+        if !(s0.is_finite() && s0 > 0.0 && s0 < far_spacing_m) {
+            return invalid(
+                s0,
+                "spacing_m must be > 0 and below the far-field spacing (V/particle_count)^(1/3)",
+            );
+        }
+        let r0 = self.core_radius_m;
+        if !(r0.is_finite() && r0 >= MIN_CORE_SPACINGS * s0) {
+            return invalid(
+                r0,
+                "core_radius_m must be >= 5 spacing_m (smooth mass ratios between neighbours)",
+            );
+        }
+        Ok(())
+    }
+
+    /// Spacing s(r) at distance `r_m` from the centre, capped at `far_spacing_m`.
+    pub fn spacing_at(&self, r_m: f64, far_spacing_m: f64) -> f64 {
+        (self.spacing_m * (r_m / self.core_radius_m).max(1.0)).min(far_spacing_m)
+    }
+}
+
+/// Points of a graded target: positions and the volume each stands for.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GradedPoints {
+    /// Positions inside the ellipsoid (m).
+    pub positions_m: Vec<[f64; 3]>,
+    /// Volume of each point's cell (m³).
+    pub volumes_m3: Vec<f64>,
+}
+
+/// Fills `e` with shells about `g.centre_m`; beyond the grading the spacing is `far_spacing_m`.
+pub fn fill(e: &Ellipsoid, far_spacing_m: f64, g: &Grading) -> Result<GradedPoints, TargetError> {
+    e.validate()?;
+    g.validate(far_spacing_m)?;
+    // Every point of the ellipsoid lies within this distance of the centre.
+    let reach = e.semi_axes_m.iter().copied().fold(0.0, f64::max)
+        + g.centre_m.iter().map(|c| c * c).sum::<f64>().sqrt();
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    let mut out = GradedPoints {
+        positions_m: Vec::new(),
+        volumes_m3: Vec::new(),
+    };
+    let (mut inner, mut k) = (0.0f64, 0usize);
+    while inner < reach {
+        let first = g.spacing_at(inner, far_spacing_m);
+        let thickness = g.spacing_at(inner + 0.5 * first, far_spacing_m);
+        let outer = inner + thickness;
+        let volume = 4.0 / 3.0 * std::f64::consts::PI * (outer.powi(3) - inner.powi(3));
+        let n = ((volume / thickness.powi(3)).round() as usize).max(1);
+        let cell = volume / n as f64;
+        let r = 0.5 * (inner + outer);
+        let turn = k as f64 * golden;
+        for j in 0..n {
+            let z = 1.0 - (2 * j + 1) as f64 / n as f64;
+            let ring = (1.0 - z * z).max(0.0).sqrt();
+            let phi = j as f64 * golden + turn;
+            let x = [
+                g.centre_m[0] + r * ring * phi.cos(),
+                g.centre_m[1] + r * ring * phi.sin(),
+                g.centre_m[2] + r * z,
+            ];
+            if e.contains(x) {
+                out.positions_m.push(x);
+                out.volumes_m3.push(cell);
+            }
+        }
+        inner = outer;
+        k += 1;
+    }
+    if out.positions_m.len() > u32::MAX as usize / 2 {
+        return Err(TargetError::Invalid {
+            key: "grading",
+            value: g.spacing_m,
+            requirement: "too many particles for 32-bit particle indices",
+        });
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn setup() -> (Ellipsoid, f64, Grading) {
+        let e = Ellipsoid {
+            semi_axes_m: [20.0, 18.0, 12.0],
+        };
+        let g = Grading {
+            centre_m: [0.0, 0.0, 12.0],
+            spacing_m: 0.5,
+            core_radius_m: 3.0,
+        };
+        (e, 2.0, g)
+    }
+
+    fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+        (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt()
+    }
+
+    #[test]
+    fn volumes_sum_to_the_ellipsoid_and_the_spacing_follows_the_grading() {
+        let (e, far, g) = setup();
+        let p = fill(&e, far, &g).unwrap();
+        let v: f64 = p.volumes_m3.iter().sum();
+        let rel = (v / e.volume_m3() - 1.0).abs();
+        assert!(rel < 1e-2, "volume off by {rel}");
+        assert!(p.positions_m.iter().all(|&x| e.contains(x)));
+        // Nearest-neighbour distance against s(r), median per radial band (brute force).
+        let n = p.positions_m.len();
+        let mut bands: Vec<Vec<f64>> = vec![Vec::new(); 4];
+        for i in 0..n {
+            let r = dist(p.positions_m[i], g.centre_m);
+            let band = match r {
+                r if r < 3.0 => 0,
+                r if (4.5..6.0).contains(&r) => 1,
+                r if (7.0..9.0).contains(&r) => 2,
+                r if r > 14.0 => 3,
+                _ => continue,
+            };
+            let nearest = (0..n)
+                .filter(|&j| j != i)
+                .map(|j| dist(p.positions_m[i], p.positions_m[j]))
+                .fold(f64::INFINITY, f64::min);
+            bands[band].push(nearest / g.spacing_at(r, far));
+        }
+        for (b, mut ratios) in bands.into_iter().enumerate() {
+            assert!(ratios.len() > 20, "band {b}: {} points", ratios.len());
+            ratios.sort_by(f64::total_cmp);
+            let median = ratios[ratios.len() / 2];
+            // Quasi-uniform points on a sphere sit ≈ 0.8–1 spacings from their nearest one.
+            assert!((0.6..1.1).contains(&median), "band {b}: median {median}");
+        }
+        // The cell volume follows s³, and adjacent particles (within 1.5 s) differ in mass by < 2.
+        for i in (0..n).step_by(7) {
+            let r = dist(p.positions_m[i], g.centre_m);
+            let s = g.spacing_at(r, far);
+            assert!((p.volumes_m3[i] / s.powi(3) - 1.0).abs() < 0.35, "{r}");
+            for j in 0..n {
+                if dist(p.positions_m[i], p.positions_m[j]) < 1.5 * s {
+                    let q = p.volumes_m3[i] / p.volumes_m3[j];
+                    assert!((0.5..2.0).contains(&q), "mass ratio {q} at r = {r}");
+                }
+            }
+        }
+        // Deterministic.
+        assert_eq!(fill(&e, far, &g).unwrap(), p);
+    }
+
+    #[test]
+    fn bad_gradings_name_the_key() {
+        let (e, far, g) = setup();
+        for bad in [
+            Grading {
+                spacing_m: far,
+                ..g
+            },
+            Grading {
+                spacing_m: -1.0,
+                ..g
+            },
+            Grading {
+                core_radius_m: 2.0,
+                ..g
+            },
+            Grading {
+                centre_m: [0.0, f64::NAN, 0.0],
+                ..g
+            },
+        ] {
+            assert!(matches!(
+                fill(&e, far, &bad),
+                Err(TargetError::Invalid { key: "grading", .. })
+            ));
+        }
+    }
+}
