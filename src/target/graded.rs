@@ -12,14 +12,18 @@
 //! N_k = round(V_k / s_k³) points (V_k the shell's volume, s_k its thickness) on a Fibonacci
 //! spiral at the mid radius, each standing for V_k / N_k: the cells partition space exactly, so
 //! the volumes of the points kept inside the ellipsoid sum to its volume up to the surface
-//! discretisation. Each shell's spiral is turned by the golden angle relative to the previous
-//! one so that points of neighbouring shells do not line up. Everything is deterministic (no
-//! random numbers); the arrangement is irregular at the particle scale, like a glass, and the
-//! scenario's relaxation smooths it.
+//! discretisation. Each shell's spiral is given its own uniformly random orientation (from the
+//! target's seed). Without it the points line up in radial columns: where s ∝ r every shell holds
+//! the same N_k, so its spiral repeats the previous one (an azimuthal turn by the spiral's own
+//! golden angle only shifts the index by one). The arrangement is irregular at the particle
+//! scale, like a glass, and the scenario's relaxation smooths it.
 //!
 //! Neighbouring shells differ in thickness by a factor 1 + s0/r0 at most, so r0 ≥ 5 s0 (the
 //! validated minimum) keeps the mass ratio of neighbouring particles below (6/5)³ ≈ 1.7: SPH
 //! needs smooth mass ratios (≲ 2) between neighbours.
+
+use rand::rngs::StdRng;
+use rand::{RngExt, SeedableRng};
 
 use super::TargetError;
 use super::ellipsoid::Ellipsoid;
@@ -84,8 +88,45 @@ pub struct GradedPoints {
     pub volumes_m3: Vec<f64>,
 }
 
+/// A uniformly distributed rotation matrix from three uniform numbers (the unit quaternion of
+/// Shoemake, "Uniform random rotations", Graphics Gems III, 1992).
+fn random_rotation(rng: &mut StdRng) -> [[f64; 3]; 3] {
+    let tau = 2.0 * std::f64::consts::PI;
+    let (u1, u2, u3): (f64, f64, f64) = (rng.random(), rng.random(), rng.random());
+    let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
+    let (w, x, y, z) = (
+        a * (tau * u2).sin(),
+        a * (tau * u2).cos(),
+        b * (tau * u3).sin(),
+        b * (tau * u3).cos(),
+    );
+    [
+        [
+            1.0 - 2.0 * (y * y + z * z),
+            2.0 * (x * y - w * z),
+            2.0 * (x * z + w * y),
+        ],
+        [
+            2.0 * (x * y + w * z),
+            1.0 - 2.0 * (x * x + z * z),
+            2.0 * (y * z - w * x),
+        ],
+        [
+            2.0 * (x * z - w * y),
+            2.0 * (y * z + w * x),
+            1.0 - 2.0 * (x * x + y * y),
+        ],
+    ]
+}
+
 /// Fills `e` with shells about `g.centre_m`; beyond the grading the spacing is `far_spacing_m`.
-pub fn fill(e: &Ellipsoid, far_spacing_m: f64, g: &Grading) -> Result<GradedPoints, TargetError> {
+/// The shells' orientations come from `seed`.
+pub fn fill(
+    e: &Ellipsoid,
+    far_spacing_m: f64,
+    g: &Grading,
+    seed: u64,
+) -> Result<GradedPoints, TargetError> {
     e.validate()?;
     g.validate(far_spacing_m)?;
     // Every point of the ellipsoid lies within this distance of the centre.
@@ -96,7 +137,8 @@ pub fn fill(e: &Ellipsoid, far_spacing_m: f64, g: &Grading) -> Result<GradedPoin
         positions_m: Vec::new(),
         volumes_m3: Vec::new(),
     };
-    let (mut inner, mut k) = (0.0f64, 0usize);
+    let mut rng = StdRng::seed_from_u64(seed);
+    let mut inner = 0.0f64;
     while inner < reach {
         let first = g.spacing_at(inner, far_spacing_m);
         let thickness = g.spacing_at(inner + 0.5 * first, far_spacing_m);
@@ -105,23 +147,21 @@ pub fn fill(e: &Ellipsoid, far_spacing_m: f64, g: &Grading) -> Result<GradedPoin
         let n = ((volume / thickness.powi(3)).round() as usize).max(1);
         let cell = volume / n as f64;
         let r = 0.5 * (inner + outer);
-        let turn = k as f64 * golden;
+        let rot = random_rotation(&mut rng);
         for j in 0..n {
             let z = 1.0 - (2 * j + 1) as f64 / n as f64;
             let ring = (1.0 - z * z).max(0.0).sqrt();
-            let phi = j as f64 * golden + turn;
-            let x = [
-                g.centre_m[0] + r * ring * phi.cos(),
-                g.centre_m[1] + r * ring * phi.sin(),
-                g.centre_m[2] + r * z,
-            ];
+            let phi = j as f64 * golden;
+            let u = [ring * phi.cos(), ring * phi.sin(), z];
+            let x: [f64; 3] = std::array::from_fn(|a| {
+                g.centre_m[a] + r * (rot[a][0] * u[0] + rot[a][1] * u[1] + rot[a][2] * u[2])
+            });
             if e.contains(x) {
                 out.positions_m.push(x);
                 out.volumes_m3.push(cell);
             }
         }
         inner = outer;
-        k += 1;
     }
     if out.positions_m.len() > u32::MAX as usize / 2 {
         return Err(TargetError::Invalid {
@@ -156,7 +196,7 @@ mod tests {
     #[test]
     fn volumes_sum_to_the_ellipsoid_and_the_spacing_follows_the_grading() {
         let (e, far, g) = setup();
-        let p = fill(&e, far, &g).unwrap();
+        let p = fill(&e, far, &g, 1).unwrap();
         let v: f64 = p.volumes_m3.iter().sum();
         let rel = (v / e.volume_m3() - 1.0).abs();
         assert!(rel < 1e-2, "volume off by {rel}");
@@ -198,8 +238,43 @@ mod tests {
                 }
             }
         }
-        // Deterministic.
-        assert_eq!(fill(&e, far, &g).unwrap(), p);
+        // Deterministic for a seed; another seed turns the shells.
+        assert_eq!(fill(&e, far, &g, 1).unwrap(), p);
+        assert_ne!(fill(&e, far, &g, 2).unwrap().positions_m, p.positions_m);
+    }
+
+    #[test]
+    fn shells_do_not_line_up_in_radial_columns() {
+        // In the graded zone every shell holds the same number of points; if their spirals were
+        // aligned, each point would have one on the next shell almost straight behind it.
+        let (e, far, g) = setup();
+        let p = fill(&e, far, &g, 1).unwrap();
+        let polar = |x: [f64; 3]| {
+            let r = dist(x, g.centre_m);
+            let u: [f64; 3] = std::array::from_fn(|k| (x[k] - g.centre_m[k]) / r);
+            (r, u)
+        };
+        let pts: Vec<(f64, [f64; 3])> = p.positions_m.iter().map(|&x| polar(x)).collect();
+        let mut offsets = Vec::new();
+        for &(r, u) in pts.iter().filter(|(r, _)| (4.0..8.0).contains(r)) {
+            let s = g.spacing_at(r, far);
+            // Tangential offset (in spacings) to the nearest point on the next shell outwards.
+            let offset = pts
+                .iter()
+                .filter(|(q, _)| (r + 0.5 * s..r + 1.5 * s).contains(q))
+                .map(|(_, v)| {
+                    let c = (u[0] * v[0] + u[1] * v[1] + u[2] * v[2]).clamp(-1.0, 1.0);
+                    r * c.acos() / s
+                })
+                .fold(f64::INFINITY, f64::min);
+            offsets.push(offset);
+        }
+        assert!(offsets.len() > 100, "{} points", offsets.len());
+        offsets.sort_by(f64::total_cmp);
+        let median = offsets[offsets.len() / 2];
+        eprintln!("median tangential offset {median:.3} spacings");
+        // Random relative orientations give ≈ 0.3–0.4 spacings; aligned spirals ≈ 0.05.
+        assert!(median > 0.2, "median tangential offset {median} spacings");
     }
 
     #[test]
@@ -224,7 +299,7 @@ mod tests {
             },
         ] {
             assert!(matches!(
-                fill(&e, far, &bad),
+                fill(&e, far, &bad, 1),
                 Err(TargetError::Invalid { key: "grading", .. })
             ));
         }

@@ -278,7 +278,7 @@ pub fn build(spec: &TargetSpec) -> Result<Target, TargetError> {
     let analytic_rho = spec.analytic_bulk_density_kgm3(spec.boulder_volume_fraction);
     if let Some(g) = &spec.grading {
         // The lattice only fixed the far-field spacing; validation ruled out boulders.
-        let points = graded::fill(&e, s, g)?;
+        let points = graded::fill(&e, s, g, spec.seed)?;
         let n = points.positions_m.len();
         let masses_kg: Vec<f64> = points.volumes_m3.iter().map(|v| rho[0] * v).collect();
         let mass_kg: f64 = masses_kg.iter().sum();
