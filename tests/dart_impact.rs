@@ -15,36 +15,41 @@ use ejecta::sph::run::run;
 
 /// examples/dart-coarse.toml at 1 500 particles, 60 s, with the second switch at 20 s.
 fn tiny_scenario(dir: &Path) -> PathBuf {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(root.join("examples/dart-coarse.toml")).unwrap();
-    let replace = |text: String, from: &str, to: &str| {
-        assert!(
-            text.contains(from),
-            "examples/dart-coarse.toml lacks `{from}`"
-        );
-        text.replace(from, to)
-    };
-    let mut t = replace(text, "end_time_s = 3600.0", "end_time_s = 60.0");
-    t = replace(t, "interval_s = 20.0 ", "interval_s = 10.0 ");
-    t = replace(
-        t,
-        "snapshot_every_outputs = 15 ",
-        "snapshot_every_outputs = 2 ",
+    let t = edited_example(
+        "dart-coarse.toml",
+        &[
+            ("end_time_s = 3600.0", "end_time_s = 60.0"),
+            ("interval_s = 20.0 ", "interval_s = 10.0 "),
+            (
+                "snapshot_every_outputs = 15 ",
+                "snapshot_every_outputs = 2 ",
+            ),
+            (
+                "checkpoint_every_minutes = 1.0",
+                "checkpoint_every_steps = 100",
+            ),
+            ("checkpoints_kept = 2", "checkpoints_kept = 100"),
+            ("switch_time_s = 30.0", "switch_time_s = 20.0"),
+            ("duration_s = 10.0", "duration_s = 5.0"),
+            ("particle_count = 8000", "particle_count = 1500"),
+            ("softening_m = 6.0", "softening_m = 10.0"),
+            ("stop_on_plateau = true", "stop_on_plateau = false"),
+        ],
     );
-    t = replace(
-        t,
-        "checkpoint_every_minutes = 1.0",
-        "checkpoint_every_steps = 100",
-    );
-    t = replace(t, "checkpoints_kept = 2", "checkpoints_kept = 100");
-    t = replace(t, "switch_time_s = 30.0", "switch_time_s = 20.0");
-    t = replace(t, "duration_s = 10.0", "duration_s = 5.0");
-    t = replace(t, "particle_count = 8000", "particle_count = 1500");
-    t = replace(t, "softening_m = 6.0", "softening_m = 10.0");
-    t = replace(t, "stop_on_plateau = true", "stop_on_plateau = false");
     let p = dir.join("dart-tiny.toml");
     std::fs::write(&p, t).unwrap();
     p
+}
+
+/// Replaces each `(from, to)` in the example `name`, asserting that `from` is there.
+fn edited_example(name: &str, edits: &[(&str, &str)]) -> String {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut t = std::fs::read_to_string(root.join("examples").join(name)).unwrap();
+    for (from, to) in edits {
+        assert!(t.contains(from), "examples/{name} lacks `{from}`");
+        t = t.replace(from, to);
+    }
+    t
 }
 
 fn impact_table(out: &Path) -> toml::Table {
@@ -182,4 +187,58 @@ fn graded_example_refines_the_impact_site() {
         err.contains("core_raduis_m") && err.contains("graded.toml"),
         "{err}"
     );
+}
+
+/// A tiny graded DART run (s0 = 4 m about the impact point, 1 500 far-field particles): the
+/// shock phase in the full EOS to 0.5 s, then the first late-stage law to 2 s. Variable particle
+/// masses, the full EOS and the switch keep momentum and energy, and the methods agree.
+#[test]
+fn tiny_graded_run_conserves_momentum_and_energy() {
+    let t = edited_example(
+        "dart-graded.toml",
+        &[
+            ("end_time_s = 3600.0", "end_time_s = 2.0"),
+            ("interval_s = 20.0 ", "interval_s = 0.5 "),
+            ("switch_time_s = 1.0", "switch_time_s = 0.5"),
+            ("duration_s = 0.3", "duration_s = 0.1"),
+            ("damping_time_s = 0.06", "damping_time_s = 0.02"),
+            ("particle_count = 8000", "particle_count = 1500"),
+            ("softening_m = 6.0", "softening_m = 10.0"),
+            ("spacing_m = 1.0", "spacing_m = 4.0"),
+            ("core_radius_m = 10.0", "core_radius_m = 20.0"),
+            ("stop_on_plateau = true", "stop_on_plateau = false"),
+        ],
+    );
+    let tmp = tempfile::tempdir().unwrap();
+    let scenario = tmp.path().join("graded-tiny.toml");
+    std::fs::write(&scenario, t).unwrap();
+    let out = tmp.path().join("out");
+    let report = in_pool(2, || run(&scenario, &opts(&out, false))).unwrap();
+    let imp = impact_table(&out);
+    let f = |k: &str| imp[k].as_float().unwrap_or_else(|| panic!("impact.{k}"));
+    let (beta_a, beta_b) = (f("beta_a"), f("beta_b"));
+    eprintln!(
+        "tiny graded DART: beta_a {beta_a:.4} beta_b {beta_b:.4}, drift {:.2e}, energy {:.2e}, \
+         {} steps",
+        f("momentum_drift_rel"),
+        f("energy_error_rel"),
+        report.steps
+    );
+    assert!(f("momentum_drift_rel") < 1e-3);
+    assert!(f("energy_error_rel").abs() < 0.05);
+    assert!(beta_a >= 1.0 && beta_b >= 1.0, "{beta_a} {beta_b}");
+    // As in the coarse test: A counts v_inf of ejecta still climbing out, B their current speed.
+    assert!(
+        (beta_a - beta_b).abs() <= 0.25 * (beta_a.max(beta_b) - 1.0) + 0.05,
+        "{beta_a} vs {beta_b}"
+    );
+    let summary: toml::Table = std::fs::read_to_string(out.join("summary.toml"))
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert_eq!(summary["target"]["finest_spacing_m"].as_float(), Some(4.0));
+    // The equivalent impactor is 4 particles of the 4 m core, not of the 10 m far field.
+    let dep = imp["setup"]["deposition"].as_table().unwrap();
+    let m = dep["absorbing_mass_kg"].as_float().unwrap();
+    assert!((m / (4.0 * 1760.0 * 64.0) - 1.0).abs() < 0.3, "{m}");
 }
