@@ -60,22 +60,17 @@ fn impact_table(out: &Path) -> toml::Table {
     s["impact"].as_table().unwrap().clone()
 }
 
-#[test]
-fn tiny_dart_run_conserves_momentum_and_resumes_bit_for_bit() {
-    let tmp = tempfile::tempdir().unwrap();
-    let scenario = tiny_scenario(tmp.path());
-    let full = tmp.path().join("full");
-    let report = in_pool(2, || run(&scenario, &opts(&full, false))).unwrap();
-    let imp = impact_table(&full);
+/// The checks every impact run must pass: momentum and energy kept, β ≥ 1 by both methods, and
+/// the methods within their stated tolerance.
+fn check_conservation(label: &str, imp: &toml::Table, steps: u64) {
     let f = |k: &str| imp[k].as_float().unwrap_or_else(|| panic!("impact.{k}"));
     let (beta_a, beta_b) = (f("beta_a"), f("beta_b"));
     eprintln!(
-        "tiny DART: beta_a {beta_a:.3} beta_b {beta_b:.3}, ejecta {:.3e} kg, drift {:.2e}, \
-         energy {:.2e}, {} steps",
+        "{label}: beta_a {beta_a:.4} beta_b {beta_b:.4}, ejecta {:.3e} kg, drift {:.2e}, \
+         energy {:.2e}, {steps} steps",
         f("ejecta_mass_kg"),
         f("momentum_drift_rel"),
         f("energy_error_rel"),
-        report.steps
     );
     // Momentum: SPH pair forces are antisymmetric; the tree and the removal's point-mass pull
     // are not exactly, so the drift is small but not round-off (validation.md §12: < 1e-3 mU).
@@ -83,13 +78,23 @@ fn tiny_dart_run_conserves_momentum_and_resumes_bit_for_bit() {
     // Total energy (kinetic + internal + gravitational) within 5 % of the impact energy.
     assert!(f("energy_error_rel").abs() < 0.05);
     assert!(beta_a >= 1.0 && beta_b >= 1.0, "{beta_a} {beta_b}");
-    assert!(f("ejecta_mass_kg") > 0.0);
     // On the same snapshot the methods differ by the momentum the escaping material will still
     // lose climbing out of the potential (A uses v_inf, B the current velocities) plus drift.
     assert!(
         (beta_a - beta_b).abs() <= 0.25 * (beta_a.max(beta_b) - 1.0) + 0.05,
         "{beta_a} vs {beta_b}"
     );
+}
+
+#[test]
+fn tiny_dart_run_conserves_momentum_and_resumes_bit_for_bit() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scenario = tiny_scenario(tmp.path());
+    let full = tmp.path().join("full");
+    let report = in_pool(2, || run(&scenario, &opts(&full, false))).unwrap();
+    let imp = impact_table(&full);
+    check_conservation("tiny DART", &imp, report.steps);
+    assert!(imp["ejecta_mass_kg"].as_float().unwrap() > 0.0);
     assert_eq!(imp["outputs"].as_integer(), Some(7));
     // The projectile as built: 4 particles, the equivalent impactor's coupling parameter.
     let dep = imp["setup"]["deposition"].as_table().unwrap();
@@ -215,23 +220,7 @@ fn tiny_graded_run_conserves_momentum_and_energy() {
     let out = tmp.path().join("out");
     let report = in_pool(2, || run(&scenario, &opts(&out, false))).unwrap();
     let imp = impact_table(&out);
-    let f = |k: &str| imp[k].as_float().unwrap_or_else(|| panic!("impact.{k}"));
-    let (beta_a, beta_b) = (f("beta_a"), f("beta_b"));
-    eprintln!(
-        "tiny graded DART: beta_a {beta_a:.4} beta_b {beta_b:.4}, drift {:.2e}, energy {:.2e}, \
-         {} steps",
-        f("momentum_drift_rel"),
-        f("energy_error_rel"),
-        report.steps
-    );
-    assert!(f("momentum_drift_rel") < 1e-3);
-    assert!(f("energy_error_rel").abs() < 0.05);
-    assert!(beta_a >= 1.0 && beta_b >= 1.0, "{beta_a} {beta_b}");
-    // As in the coarse test: A counts v_inf of ejecta still climbing out, B their current speed.
-    assert!(
-        (beta_a - beta_b).abs() <= 0.25 * (beta_a.max(beta_b) - 1.0) + 0.05,
-        "{beta_a} vs {beta_b}"
-    );
+    check_conservation("tiny graded DART", &imp, report.steps);
     let summary: toml::Table = std::fs::read_to_string(out.join("summary.toml"))
         .unwrap()
         .parse()

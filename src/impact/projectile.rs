@@ -21,7 +21,10 @@
 //!   heated particles to an expanded, pressure-free solid), so this biases β and the ejected mass
 //!   low; it is kept for comparison.
 //!
-//! The resolution study in docs/validation.md shows how either depends on resolution.
+//! On a target graded about the impact point (`target::graded`) the k particles are the small
+//! ones of the refined core, so the equivalent impactor approaches DART itself (k = 4 particles
+//! of 0.44 m at 1 760 kg/m³ weigh 579 kg). The resolution study in docs/validation.md (§7 for
+//! uniform presets, §8 for graded targets) shows how the outcome depends on this.
 
 use crate::sph::particles::Particles;
 
