@@ -137,7 +137,7 @@ fn tiny_dart_run_conserves_momentum_and_resumes_bit_for_bit() {
     }
 }
 
-/// The graded example builds a target refined about the impact point (docs/validation.md §9),
+/// The graded example builds a target refined about the impact point (docs/validation.md §8),
 /// and a misspelt key in its grading table is an error that names the key.
 #[test]
 fn graded_example_refines_the_impact_site() {

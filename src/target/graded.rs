@@ -3,8 +3,8 @@
 //!
 //! s(r) = min(s_far, s0 · max(1, r / r0)).
 //!
-//! A uniform lattice cannot resolve a DART-sized projectile anywhere (a coarse particle is
-//! 10⁴ times its mass); grading puts s0 at the impact point and reaches the uniform far-field
+//! A uniform lattice cannot resolve a DART-sized projectile anywhere (a coarse Dimorphos particle
+//! is ≈ 700 times its mass and 17 times its radius); grading puts s0 at the impact point and reaches the uniform far-field
 //! spacing s_far at r = r0 s_far / s0, at a cost of ≈ 2π (r0/s0)³ ln(s_far/s0) extra particles in
 //! a half-space.
 //!
