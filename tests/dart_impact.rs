@@ -176,12 +176,13 @@ fn graded_example_refines_the_impact_site() {
         "{near:?}"
     );
 
-    let text = std::fs::read_to_string(&path).unwrap();
-    let bad = text.replace(
-        "core_radius_m = 10.0",
-        "core_radius_m = 10.0\ncore_raduis_m = 9.0",
+    let bad = edited_example(
+        "dart-graded.toml",
+        &[(
+            "core_radius_m = 10.0",
+            "core_radius_m = 10.0\ncore_raduis_m = 9.0",
+        )],
     );
-    assert_ne!(bad, text);
     let tmp = tempfile::tempdir().unwrap();
     let bad_path = tmp.path().join("graded.toml");
     std::fs::write(&bad_path, bad).unwrap();

@@ -57,8 +57,8 @@ pub struct Lattice {
 }
 
 impl Lattice {
-    /// Fills `e` with about `particle_count` lattice points.
-    pub fn fill(e: &Ellipsoid, particle_count: usize) -> Result<Lattice, TargetError> {
+    /// Spacing s = (V/N)^{1/3} of the lattice that fills `e` with about `particle_count` points.
+    pub fn spacing_for(e: &Ellipsoid, particle_count: usize) -> Result<f64, TargetError> {
         e.validate()?;
         if particle_count < 8 {
             return Err(TargetError::Invalid {
@@ -67,7 +67,12 @@ impl Lattice {
                 requirement: "must be >= 8",
             });
         }
-        let s = (e.volume_m3() / particle_count as f64).cbrt();
+        Ok((e.volume_m3() / particle_count as f64).cbrt())
+    }
+
+    /// Fills `e` with about `particle_count` lattice points.
+    pub fn fill(e: &Ellipsoid, particle_count: usize) -> Result<Lattice, TargetError> {
+        let s = Self::spacing_for(e, particle_count)?;
         let half_extent = e.semi_axes_m.map(|a| (a / s).floor() as i64);
         let dims = half_extent.map(|n| (2 * n + 1) as usize);
         let cells = dims[0] * dims[1] * dims[2];

@@ -3,10 +3,10 @@
 //!
 //! s(r) = min(s_far, s0 · max(1, r / r0)).
 //!
-//! A uniform lattice cannot resolve a DART-sized projectile anywhere (a coarse Dimorphos particle
-//! is ≈ 700 times its mass and 17 times its radius); grading puts s0 at the impact point and reaches the uniform far-field
-//! spacing s_far at r = r0 s_far / s0, at a cost of ≈ 2π (r0/s0)³ ln(s_far/s0) extra particles in
-//! a half-space.
+//! A uniform lattice cannot resolve a DART-sized projectile anywhere (a coarse Dimorphos
+//! particle is ≈ 700 times its mass and 17 times its radius); grading puts s0 at the impact
+//! point and reaches the uniform far-field spacing s_far at r = r0 s_far / s0, at a cost of
+//! ≈ 2π (r0/s0)³ ln(s_far/s0) extra particles in a half-space.
 //!
 //! Shell k covers the radii [b_k, b_{k+1}] with b_{k+1} = b_k + s(b_k + s(b_k)/2) and holds
 //! N_k = round(V_k / s_k³) points (V_k the shell's volume, s_k its thickness) on a Fibonacci
@@ -119,6 +119,34 @@ fn random_rotation(rng: &mut StdRng) -> [[f64; 3]; 3] {
     ]
 }
 
+/// One shell of the fill: radii [inner, outer] (m), its volume (m³) and its point count.
+#[derive(Clone, Copy)]
+struct Shell {
+    inner: f64,
+    outer: f64,
+    volume: f64,
+    n: usize,
+}
+
+/// The shells out to `reach` (m).
+fn shells(g: &Grading, far_spacing_m: f64, reach: f64) -> impl Iterator<Item = Shell> {
+    let next = move |inner: f64| {
+        let first = g.spacing_at(inner, far_spacing_m);
+        let thickness = g.spacing_at(inner + 0.5 * first, far_spacing_m);
+        let outer = inner + thickness;
+        let volume = 4.0 / 3.0 * std::f64::consts::PI * (outer.powi(3) - inner.powi(3));
+        let n = ((volume / thickness.powi(3)).round() as usize).max(1);
+        Shell {
+            inner,
+            outer,
+            volume,
+            n,
+        }
+    };
+    std::iter::successors(Some(next(0.0)), move |sh| Some(next(sh.outer)))
+        .take_while(move |sh| sh.inner < reach)
+}
+
 /// Fills `e` with shells about `g.centre_m`; beyond the grading the spacing is `far_spacing_m`.
 /// The shells' orientations come from `seed`.
 pub fn fill(
@@ -132,19 +160,29 @@ pub fn fill(
     // Every point of the ellipsoid lies within this distance of the centre.
     let reach = e.semi_axes_m.iter().copied().fold(0.0, f64::max)
         + g.centre_m.iter().map(|c| c * c).sum::<f64>().sqrt();
+    // Count before placing, so that a spacing far too small for the body is refused before it
+    // is allocated (the count includes the points outside the ellipsoid).
+    let total: usize = shells(g, far_spacing_m, reach).map(|sh| sh.n).sum();
+    if total > u32::MAX as usize / 2 {
+        return Err(TargetError::Invalid {
+            key: "grading",
+            value: g.spacing_m,
+            requirement: "too many particles for 32-bit particle indices",
+        });
+    }
     let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
     let mut out = GradedPoints {
         positions_m: Vec::new(),
         volumes_m3: Vec::new(),
     };
     let mut rng = StdRng::seed_from_u64(seed);
-    let mut inner = 0.0f64;
-    while inner < reach {
-        let first = g.spacing_at(inner, far_spacing_m);
-        let thickness = g.spacing_at(inner + 0.5 * first, far_spacing_m);
-        let outer = inner + thickness;
-        let volume = 4.0 / 3.0 * std::f64::consts::PI * (outer.powi(3) - inner.powi(3));
-        let n = ((volume / thickness.powi(3)).round() as usize).max(1);
+    for Shell {
+        inner,
+        outer,
+        volume,
+        n,
+    } in shells(g, far_spacing_m, reach)
+    {
         let cell = volume / n as f64;
         let r = 0.5 * (inner + outer);
         let rot = random_rotation(&mut rng);
@@ -161,14 +199,6 @@ pub fn fill(
                 out.volumes_m3.push(cell);
             }
         }
-        inner = outer;
-    }
-    if out.positions_m.len() > u32::MAX as usize / 2 {
-        return Err(TargetError::Invalid {
-            key: "grading",
-            value: g.spacing_m,
-            requirement: "too many particles for 32-bit particle indices",
-        });
     }
     Ok(out)
 }
@@ -295,6 +325,12 @@ mod tests {
             },
             Grading {
                 centre_m: [0.0, f64::NAN, 0.0],
+                ..g
+            },
+            // ≈ 2 · 10¹² points in the core: refused by the count, before any is placed.
+            Grading {
+                spacing_m: 1e-3,
+                core_radius_m: 10.0,
                 ..g
             },
         ] {

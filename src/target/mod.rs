@@ -18,7 +18,7 @@ pub mod graded;
 
 use std::path::Path;
 
-use boulders::{Boulder, BoulderSfd, pack};
+use boulders::{Boulder, BoulderSfd, Packing, pack};
 use ellipsoid::{Ellipsoid, Lattice};
 use graded::Grading;
 
@@ -263,45 +263,86 @@ pub struct Target {
     pub analytic_mass_kg: f64,
 }
 
+/// The particles of a built target, before its budgets are summed.
+struct Filled {
+    positions_m: Vec<[f64; 3]>,
+    /// Cell volume of each particle (m³).
+    volumes_m3: Vec<f64>,
+    /// Their sum (m³), N s³ on the lattice.
+    volume_m3: f64,
+    packing: Packing,
+}
+
 /// Builds the target described by `spec`.
 pub fn build(spec: &TargetSpec) -> Result<Target, TargetError> {
     spec.validate()?;
     let e = Ellipsoid {
         semi_axes_m: spec.semi_axes_m,
     };
-    let lattice = Lattice::fill(&e, spec.particle_count)?;
-    let s = lattice.spacing_m;
+    let s = Lattice::spacing_for(&e, spec.particle_count)?;
+    let (filled, finest_spacing_m) = match &spec.grading {
+        // Validation ruled out boulders: every particle is matrix.
+        Some(g) => {
+            let points = graded::fill(&e, s, g, spec.seed)?;
+            let n = points.positions_m.len();
+            let packing = Packing {
+                owner: vec![None; n],
+                boulders: Vec::new(),
+                dropped: 0,
+                volume_fraction: 0.0,
+            };
+            let filled = Filled {
+                positions_m: points.positions_m,
+                volume_m3: points.volumes_m3.iter().sum(),
+                volumes_m3: points.volumes_m3,
+                packing,
+            };
+            (filled, g.spacing_m)
+        }
+        None => (fill_lattice(spec, &e)?, s),
+    };
     let rho = [
         spec.grain_density_kgm3 * (1.0 - spec.matrix_porosity),
         spec.grain_density_kgm3 * (1.0 - spec.boulder_porosity),
     ];
+    let material: Vec<u8> = filled
+        .packing
+        .owner
+        .iter()
+        .map(|o| if o.is_some() { BOULDER } else { MATRIX })
+        .collect();
+    let masses_kg: Vec<f64> = material
+        .iter()
+        .zip(&filled.volumes_m3)
+        .map(|(&m, v)| rho[m as usize] * v)
+        .collect();
+    let mass_kg: f64 = masses_kg.iter().sum();
+    let volume_m3 = filled.volume_m3;
     let analytic_rho = spec.analytic_bulk_density_kgm3(spec.boulder_volume_fraction);
-    if let Some(g) = &spec.grading {
-        // The lattice only fixed the far-field spacing; validation ruled out boulders.
-        let points = graded::fill(&e, s, g, spec.seed)?;
-        let n = points.positions_m.len();
-        let masses_kg: Vec<f64> = points.volumes_m3.iter().map(|v| rho[0] * v).collect();
-        let mass_kg: f64 = masses_kg.iter().sum();
-        let volume_m3: f64 = points.volumes_m3.iter().sum();
-        return Ok(Target {
-            positions_m: points.positions_m,
-            masses_kg,
-            material: vec![MATRIX; n],
-            boulder_id: vec![None; n],
-            boulders: Vec::new(),
-            dropped_boulders: 0,
-            spacing_m: s,
-            finest_spacing_m: g.spacing_m,
-            material_density_kgm3: rho,
-            volume_m3,
-            analytic_volume_m3: e.volume_m3(),
-            boulder_volume_fraction: 0.0,
-            mass_kg,
-            bulk_density_kgm3: mass_kg / volume_m3,
-            analytic_bulk_density_kgm3: analytic_rho,
-            analytic_mass_kg: analytic_rho * e.volume_m3(),
-        });
-    }
+    Ok(Target {
+        material,
+        masses_kg,
+        boulder_id: filled.packing.owner,
+        boulders: filled.packing.boulders,
+        dropped_boulders: filled.packing.dropped,
+        spacing_m: s,
+        finest_spacing_m,
+        material_density_kgm3: rho,
+        volume_m3,
+        analytic_volume_m3: e.volume_m3(),
+        boulder_volume_fraction: filled.packing.volume_fraction,
+        mass_kg,
+        bulk_density_kgm3: mass_kg / volume_m3,
+        analytic_bulk_density_kgm3: analytic_rho,
+        analytic_mass_kg: analytic_rho * e.volume_m3(),
+        positions_m: filled.positions_m,
+    })
+}
+
+/// The uniform lattice with its boulders packed; every cell has volume s³.
+fn fill_lattice(spec: &TargetSpec, e: &Ellipsoid) -> Result<Filled, TargetError> {
+    let lattice = Lattice::fill(e, spec.particle_count)?;
+    let s = lattice.spacing_m;
     if spec.boulder_volume_fraction > 0.0 && spec.sfd.d_min_m < spec.min_boulder_spacings * s {
         return Err(TargetError::Unresolved {
             d_min_m: spec.sfd.d_min_m,
@@ -311,7 +352,7 @@ pub fn build(spec: &TargetSpec) -> Result<Target, TargetError> {
         });
     }
     let packing = pack(
-        &e,
+        e,
         &lattice,
         &spec.sfd,
         spec.boulder_volume_fraction,
@@ -320,31 +361,11 @@ pub fn build(spec: &TargetSpec) -> Result<Target, TargetError> {
         spec.boulder_free_zone.as_ref(),
     )?;
     let cell = s.powi(3);
-    let material: Vec<u8> = packing
-        .owner
-        .iter()
-        .map(|o| if o.is_some() { BOULDER } else { MATRIX })
-        .collect();
-    let masses_kg: Vec<f64> = material.iter().map(|&m| rho[m as usize] * cell).collect();
-    let mass_kg: f64 = masses_kg.iter().sum();
-    let volume_m3 = lattice.len() as f64 * cell;
-    Ok(Target {
-        material,
-        masses_kg,
-        boulder_id: packing.owner,
-        boulders: packing.boulders,
-        dropped_boulders: packing.dropped,
-        spacing_m: s,
-        finest_spacing_m: s,
-        material_density_kgm3: rho,
-        volume_m3,
-        analytic_volume_m3: e.volume_m3(),
-        boulder_volume_fraction: packing.volume_fraction,
-        mass_kg,
-        bulk_density_kgm3: mass_kg / volume_m3,
-        analytic_bulk_density_kgm3: analytic_rho,
-        analytic_mass_kg: analytic_rho * e.volume_m3(),
+    Ok(Filled {
+        volumes_m3: vec![cell; lattice.len()],
+        volume_m3: lattice.len() as f64 * cell,
         positions_m: lattice.positions_m,
+        packing,
     })
 }
 
