@@ -4,10 +4,13 @@
 //! Cumulative SFD N(>D) ∝ D^{−q} on [D_min, D_max] (Pajola et al. 2023/2024; q and the range
 //! come from the caller), sampled by inversion: D = D_min [1 − u (1 − (D_min/D_max)^q)]^{−1/q}.
 //!
-//! The volume fraction is counted on the lattice: a boulder owns the lattice particles inside
-//! its sphere, and the achieved fraction is (owned particles)/(all particles), the exact
-//! fraction of the discretised target. Boulder centres are uniform inside the ellipsoid, so a
-//! boulder near the surface is truncated by it (as on the real, topography-trimmed body).
+//! The volume fraction is counted on the particles ([`Cells`]): a boulder owns the particles
+//! inside its sphere, and the achieved fraction is (volume of owned particles)/(volume of all),
+//! the exact fraction of the discretised target. On the uniform lattice every particle stands
+//! for the same volume, so that is the fraction of particles; on a graded target
+//! (`super::graded`) the particles' volumes differ and are summed. Boulder centres are uniform
+//! inside the ellipsoid, so a boulder near the surface is truncated by it (as on the real,
+//! topography-trimmed body).
 //!
 //! Placement: diameters are drawn until their nominal volume reaches the requested fraction of
 //! the target volume, sorted largest first and placed one by one at random non-overlapping
@@ -25,6 +28,34 @@ use rand::{RngExt, SeedableRng};
 
 use super::ellipsoid::{Ellipsoid, Lattice};
 use super::{BoulderFreeZone, TargetError};
+
+/// The particles boulders are packed into: each stands for a volume, counted in units of the
+/// cube of a unit spacing s (the coarsest spacing of the target).
+pub trait Cells {
+    /// Number of particles.
+    fn particle_count(&self) -> usize;
+    /// The unit spacing s (m).
+    fn unit_spacing_m(&self) -> f64;
+    /// Volume of particle `i` in units of s³ (1 on a uniform lattice of spacing s).
+    fn weight(&self, i: usize) -> f64;
+    /// Indices of the particles within `radius_m` of `centre_m`.
+    fn points_in_sphere(&self, centre_m: [f64; 3], radius_m: f64) -> Vec<usize>;
+}
+
+impl Cells for Lattice {
+    fn particle_count(&self) -> usize {
+        Lattice::len(self)
+    }
+    fn unit_spacing_m(&self) -> f64 {
+        self.spacing_m
+    }
+    fn weight(&self, _: usize) -> f64 {
+        1.0
+    }
+    fn points_in_sphere(&self, centre_m: [f64; 3], radius_m: f64) -> Vec<usize> {
+        Lattice::points_in_sphere(self, centre_m, radius_m)
+    }
+}
 
 /// Consecutive placement failures after which the requested fraction is deemed unreachable.
 const MAX_CONSECUTIVE_FAILURES: usize = 100;
@@ -112,9 +143,9 @@ pub struct Boulder {
 pub struct Packing {
     /// The placed boulders, in placement order (their index is the boulder id).
     pub boulders: Vec<Boulder>,
-    /// For every lattice particle, the id of the boulder that owns it.
+    /// For every particle, the id of the boulder that owns it.
     pub owner: Vec<Option<u32>>,
-    /// Achieved volume fraction: owned particles / all particles.
+    /// Achieved volume fraction: volume of the owned particles / volume of all.
     pub volume_fraction: f64,
     /// Boulders drawn but dropped because no room was found.
     pub dropped: usize,
@@ -155,12 +186,12 @@ impl CentreGrid {
     }
 }
 
-/// Packs boulders into the lattice-filled ellipsoid until `fraction` (0–0.5) of its particles
-/// belong to boulders (see the module docs), none intersecting `free_zone`. Deterministic for a
-/// given `seed`.
+/// Packs boulders into the ellipsoid filled with `cells` until `fraction` (0–0.5) of its volume
+/// belongs to boulders (see the module docs), none intersecting `free_zone`. Deterministic for
+/// a given `seed`.
 pub fn pack(
     e: &Ellipsoid,
-    lattice: &Lattice,
+    cells: &dyn Cells,
     sfd: &BoulderSfd,
     fraction: f64,
     seed: u64,
@@ -182,15 +213,17 @@ pub fn pack(
             requirement: "must be >= 1",
         });
     }
-    let n = lattice.len();
+    let n = cells.particle_count();
     let mut owner: Vec<Option<u32>> = vec![None; n];
     let mut boulders: Vec<Boulder> = Vec::new();
     let mut grid = CentreGrid {
         cell_m: sfd.d_max_m,
         cells: HashMap::new(),
     };
-    let target = (fraction * n as f64).round() as usize;
-    let mut owned = 0usize;
+    // Volumes in units of s³; on a lattice these are whole numbers, summed exactly.
+    let total: f64 = (0..n).map(|i| cells.weight(i)).sum();
+    let target = (fraction * total).round();
+    let mut owned = 0.0;
     let mut dropped = 0usize;
     let mut rng = StdRng::seed_from_u64(seed);
     let [a, b, c] = e.semi_axes_m;
@@ -199,11 +232,11 @@ pub fn pack(
     // placement is done once the shortfall is below half a D_min boulder: the achieved
     // fraction then lies within half a smallest boulder of the request.
     let half_min =
-        (0.5 * std::f64::consts::PI / 6.0 * (sfd.d_min_m / lattice.spacing_m).powi(3)) as usize;
-    let done = |owned: usize| owned + half_min >= target;
+        (0.5 * std::f64::consts::PI / 6.0 * (sfd.d_min_m / cells.unit_spacing_m()).powi(3)).floor();
+    let done = |owned: f64| owned + half_min >= target;
 
     // Tries to place one boulder of diameter d.
-    let mut place = |d: f64, rng: &mut StdRng, owned: &mut usize| -> Outcome {
+    let mut place = |d: f64, rng: &mut StdRng, owned: &mut f64| -> Outcome {
         for _ in 0..max_attempts {
             let x = [
                 rng.random_range(-a..=a),
@@ -219,18 +252,19 @@ pub fn pack(
                     continue;
                 }
             }
-            let members = lattice.points_in_sphere(x, 0.5 * d);
+            let members = cells.points_in_sphere(x, 0.5 * d);
             if members.is_empty() {
                 continue;
             }
-            if members.len() > 2 * target.saturating_sub(*owned) {
+            let volume: f64 = members.iter().map(|&p| cells.weight(p)).sum();
+            if volume > 2.0 * (target - *owned).max(0.0) {
                 return Outcome::TooBig;
             }
             let id = boulders.len() as u32;
             for p in members {
                 owner[p] = Some(id);
-                *owned += 1;
             }
+            *owned += volume;
             let key = grid.key(x);
             grid.cells.entry(key).or_default().push(boulders.len());
             boulders.push(Boulder {
@@ -242,8 +276,8 @@ pub fn pack(
         Outcome::NoRoom
     };
 
-    if target > 0 {
-        let nominal_target = fraction * n as f64 * lattice.spacing_m.powi(3);
+    if target > 0.0 {
+        let nominal_target = fraction * total * cells.unit_spacing_m().powi(3);
         let mut first: Vec<f64> = Vec::new();
         let mut vol = 0.0;
         while vol < nominal_target {
@@ -273,7 +307,7 @@ pub fn pack(
             if consecutive >= MAX_CONSECUTIVE_FAILURES || draws > MAX_TOP_UP_DRAWS {
                 return Err(TargetError::FractionUnreachable {
                     requested: fraction,
-                    achieved: owned as f64 / n as f64,
+                    achieved: owned / total,
                     attempts: max_attempts,
                 });
             }
@@ -282,7 +316,7 @@ pub fn pack(
     Ok(Packing {
         boulders,
         owner,
-        volume_fraction: owned as f64 / n as f64,
+        volume_fraction: if total > 0.0 { owned / total } else { 0.0 },
         dropped,
     })
 }

@@ -26,6 +26,7 @@ use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 
 use super::TargetError;
+use super::boulders::Cells;
 use super::ellipsoid::Ellipsoid;
 
 /// Least r0 / s0: neighbouring shells then differ in thickness by ≤ 20 %, in mass by ≤ 1.73.
@@ -203,6 +204,111 @@ pub fn fill(
     Ok(out)
 }
 
+/// The points of a graded fill as [`Cells`] for boulder packing: volumes in units of
+/// s_far³, and a bucket grid of side s_far for the sphere queries.
+pub struct GradedCells<'a> {
+    points: &'a GradedPoints,
+    unit_spacing_m: f64,
+    /// Lower corner of the grid (m).
+    lo: [f64; 3],
+    dims: [usize; 3],
+    /// Points of bucket b: `index[start[b]..start[b + 1]]`, in increasing point order.
+    start: Vec<usize>,
+    index: Vec<u32>,
+}
+
+impl<'a> GradedCells<'a> {
+    /// Buckets `points` (filled with the far-field spacing `far_spacing_m`).
+    pub fn new(points: &'a GradedPoints, far_spacing_m: f64) -> GradedCells<'a> {
+        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+        for x in &points.positions_m {
+            for k in 0..3 {
+                lo[k] = lo[k].min(x[k]);
+                hi[k] = hi[k].max(x[k]);
+            }
+        }
+        if points.positions_m.is_empty() {
+            (lo, hi) = ([0.0; 3], [0.0; 3]);
+        }
+        let dims = [0, 1, 2].map(|k| ((hi[k] - lo[k]) / far_spacing_m).floor() as usize + 1);
+        let mut cells = GradedCells {
+            points,
+            unit_spacing_m: far_spacing_m,
+            lo,
+            dims,
+            start: Vec::new(),
+            index: Vec::new(),
+        };
+        // Counting sort of the points by bucket (stable: increasing index in each bucket).
+        let bucket: Vec<usize> = points
+            .positions_m
+            .iter()
+            .map(|&x| cells.bucket_of(cells.cell_of(x)))
+            .collect();
+        let mut start = vec![0usize; dims[0] * dims[1] * dims[2] + 1];
+        for &b in &bucket {
+            start[b + 1] += 1;
+        }
+        for b in 1..start.len() {
+            start[b] += start[b - 1];
+        }
+        let mut fill = start.clone();
+        let mut index = vec![0u32; bucket.len()];
+        for (i, &b) in bucket.iter().enumerate() {
+            index[fill[b]] = i as u32;
+            fill[b] += 1;
+        }
+        cells.start = start;
+        cells.index = index;
+        cells
+    }
+
+    /// Grid cell of `x`, clamped to the grid.
+    fn cell_of(&self, x: [f64; 3]) -> [usize; 3] {
+        // `as` saturates negative values (and NaN) to 0.
+        [0, 1, 2].map(|k| {
+            (((x[k] - self.lo[k]) / self.unit_spacing_m).floor() as usize).min(self.dims[k] - 1)
+        })
+    }
+
+    fn bucket_of(&self, c: [usize; 3]) -> usize {
+        (c[2] * self.dims[1] + c[1]) * self.dims[0] + c[0]
+    }
+}
+
+impl Cells for GradedCells<'_> {
+    fn particle_count(&self) -> usize {
+        self.points.positions_m.len()
+    }
+    fn unit_spacing_m(&self) -> f64 {
+        self.unit_spacing_m
+    }
+    fn weight(&self, i: usize) -> f64 {
+        self.points.volumes_m3[i] / self.unit_spacing_m.powi(3)
+    }
+    fn points_in_sphere(&self, centre_m: [f64; 3], radius_m: f64) -> Vec<usize> {
+        let lo = self.cell_of(centre_m.map(|c| c - radius_m));
+        let hi = self.cell_of(centre_m.map(|c| c + radius_m));
+        let r2 = radius_m * radius_m;
+        let mut out = Vec::new();
+        for k in lo[2]..=hi[2] {
+            for j in lo[1]..=hi[1] {
+                for i in lo[0]..=hi[0] {
+                    let b = self.bucket_of([i, j, k]);
+                    for &p in &self.index[self.start[b]..self.start[b + 1]] {
+                        let x = self.points.positions_m[p as usize];
+                        let d2: f64 = (0..3).map(|a| (x[a] - centre_m[a]).powi(2)).sum();
+                        if d2 <= r2 {
+                            out.push(p as usize);
+                        }
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -221,6 +327,32 @@ mod tests {
 
     fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
         (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt()
+    }
+
+    #[test]
+    fn sphere_queries_match_brute_force_and_weights_are_volumes() {
+        let (e, far, g) = setup();
+        let p = fill(&e, far, &g, 2).unwrap();
+        let cells = GradedCells::new(&p, far);
+        assert_eq!(cells.particle_count(), p.positions_m.len());
+        let total: f64 = (0..cells.particle_count()).map(|i| cells.weight(i)).sum();
+        let v: f64 = p.volumes_m3.iter().sum();
+        assert!((total * far.powi(3) / v - 1.0).abs() < 1e-12);
+        // In the fine zone, across it, far from it, and reaching outside the body.
+        for (c, r) in [
+            ([0.0, 0.0, 11.0], 1.3),
+            ([1.0, -2.0, 8.0], 4.5),
+            ([-12.0, 5.0, -3.0], 3.0),
+            ([19.0, 0.0, 0.0], 5.0),
+        ] {
+            let mut got = cells.points_in_sphere(c, r);
+            got.sort_unstable();
+            let want: Vec<usize> = (0..p.positions_m.len())
+                .filter(|&i| dist(p.positions_m[i], c) <= r)
+                .collect();
+            assert!(!want.is_empty());
+            assert_eq!(got, want, "sphere at {c:?}, r = {r}");
+        }
     }
 
     #[test]

@@ -10,7 +10,8 @@
 //! ρ_B = ρ_g[(1 − φ_b) f_b + (1 − φ_m)(1 − f_b)] at the requested f_b and the analytic ellipsoid
 //! volume are reported too. A graded target (`grading`, [`graded`]) replaces the lattice by
 //! shells refined about the impact point; each particle then stands for its own cell volume, and
-//! the sums stay exact.
+//! the sums stay exact. Boulders are packed into either fill the same way ([`boulders`]), their
+//! fraction counted by volume.
 
 pub mod boulders;
 pub mod ellipsoid;
@@ -208,14 +209,6 @@ impl TargetSpec {
                 });
             }
         }
-        if self.grading.is_some() && self.boulder_volume_fraction > 0.0 {
-            return Err(TargetError::Invalid {
-                key: "grading",
-                value: self.boulder_volume_fraction,
-                requirement: "a graded target holds no boulders yet (boulder packing counts \
-                              volume on the uniform lattice): set boulder_volume_fraction = 0",
-            });
-        }
         self.sfd.validate()
     }
 
@@ -251,7 +244,7 @@ pub struct Target {
     pub volume_m3: f64,
     /// Analytic ellipsoid volume 4πabc/3 (m³).
     pub analytic_volume_m3: f64,
-    /// Achieved boulder volume fraction (boulder particles / all particles).
+    /// Achieved boulder volume fraction (volume of the boulder particles / all).
     pub boulder_volume_fraction: f64,
     /// Exact mass: the sum of the particle masses (kg).
     pub mass_kg: f64,
@@ -280,26 +273,51 @@ pub fn build(spec: &TargetSpec) -> Result<Target, TargetError> {
         semi_axes_m: spec.semi_axes_m,
     };
     let s = Lattice::spacing_for(&e, spec.particle_count)?;
+    // The coarsest spacing, the lattice's (or the graded far field's), must resolve D_min.
+    if spec.boulder_volume_fraction > 0.0 && spec.sfd.d_min_m < spec.min_boulder_spacings * s {
+        return Err(TargetError::Unresolved {
+            d_min_m: spec.sfd.d_min_m,
+            spacing_m: s,
+            spacings: spec.sfd.d_min_m / s,
+            required: spec.min_boulder_spacings,
+        });
+    }
+    let pack_into = |cells: &dyn boulders::Cells| {
+        pack(
+            &e,
+            cells,
+            &spec.sfd,
+            spec.boulder_volume_fraction,
+            spec.seed,
+            spec.max_attempts_per_boulder,
+            spec.boulder_free_zone.as_ref(),
+        )
+    };
     let (filled, finest_spacing_m) = match &spec.grading {
-        // Validation ruled out boulders: every particle is matrix.
         Some(g) => {
+            // The packing draws from its own generator on the target's seed, as on the lattice.
             let points = graded::fill(&e, s, g, spec.seed)?;
-            let n = points.positions_m.len();
-            let packing = Packing {
-                owner: vec![None; n],
-                boulders: Vec::new(),
-                dropped: 0,
-                volume_fraction: 0.0,
-            };
+            let packing = pack_into(&graded::GradedCells::new(&points, s))?;
             let filled = Filled {
-                positions_m: points.positions_m,
                 volume_m3: points.volumes_m3.iter().sum(),
+                positions_m: points.positions_m,
                 volumes_m3: points.volumes_m3,
                 packing,
             };
             (filled, g.spacing_m)
         }
-        None => (fill_lattice(spec, &e)?, s),
+        None => {
+            let lattice = Lattice::fill(&e, spec.particle_count)?;
+            let packing = pack_into(&lattice)?;
+            let cell = s.powi(3);
+            let filled = Filled {
+                volumes_m3: vec![cell; lattice.len()],
+                volume_m3: lattice.len() as f64 * cell,
+                positions_m: lattice.positions_m,
+                packing,
+            };
+            (filled, s)
+        }
     };
     let rho = [
         spec.grain_density_kgm3 * (1.0 - spec.matrix_porosity),
@@ -336,36 +354,6 @@ pub fn build(spec: &TargetSpec) -> Result<Target, TargetError> {
         analytic_bulk_density_kgm3: analytic_rho,
         analytic_mass_kg: analytic_rho * e.volume_m3(),
         positions_m: filled.positions_m,
-    })
-}
-
-/// The uniform lattice with its boulders packed; every cell has volume s³.
-fn fill_lattice(spec: &TargetSpec, e: &Ellipsoid) -> Result<Filled, TargetError> {
-    let lattice = Lattice::fill(e, spec.particle_count)?;
-    let s = lattice.spacing_m;
-    if spec.boulder_volume_fraction > 0.0 && spec.sfd.d_min_m < spec.min_boulder_spacings * s {
-        return Err(TargetError::Unresolved {
-            d_min_m: spec.sfd.d_min_m,
-            spacing_m: s,
-            spacings: spec.sfd.d_min_m / s,
-            required: spec.min_boulder_spacings,
-        });
-    }
-    let packing = pack(
-        e,
-        &lattice,
-        &spec.sfd,
-        spec.boulder_volume_fraction,
-        spec.seed,
-        spec.max_attempts_per_boulder,
-        spec.boulder_free_zone.as_ref(),
-    )?;
-    let cell = s.powi(3);
-    Ok(Filled {
-        volumes_m3: vec![cell; lattice.len()],
-        volume_m3: lattice.len() as f64 * cell,
-        positions_m: lattice.positions_m,
-        packing,
     })
 }
 
@@ -553,12 +541,53 @@ mod tests {
         assert!(depth < 1.5, "lightest particle {depth} m below the top");
         let heaviest = t.masses_kg.iter().copied().fold(0.0, f64::max);
         assert!((heaviest / uniform.masses_kg[0] - 1.0).abs() < 0.35);
-        // Boulders cannot be packed into a graded target yet: an error naming the key.
-        spec.boulder_volume_fraction = 0.2;
-        assert!(matches!(
-            build(&spec),
-            Err(TargetError::Invalid { key: "grading", .. })
-        ));
+    }
+
+    #[test]
+    fn boulders_in_a_graded_target_are_counted_by_volume() {
+        let mut spec = small(0.3, 4);
+        spec.particle_count = 20_000;
+        spec.sfd.d_min_m = 5.0;
+        // Refined about the centre, so that boulders cross the graded zone.
+        spec.grading = Some(Grading {
+            centre_m: [0.0; 3],
+            spacing_m: 0.5,
+            core_radius_m: 2.5,
+        });
+        let t = build(&spec).unwrap();
+        let volume = |p: usize| t.masses_kg[p] / t.material_density_kgm3[t.material[p] as usize];
+        let boulder_volume: f64 = (0..t.material.len())
+            .filter(|&p| t.material[p] == BOULDER)
+            .map(volume)
+            .sum();
+        assert!((t.boulder_volume_fraction - boulder_volume / t.volume_m3).abs() < 1e-12);
+        // Within half a D_min boulder of the request (the packing's stopping rule).
+        let half_min = 0.5 * std::f64::consts::PI / 6.0 * 125.0 / t.volume_m3;
+        assert!((t.boulder_volume_fraction - 0.3).abs() < half_min.max(1e-3));
+        // The bulk density is the formula's at the achieved (volume) fraction; a count of
+        // particles would weigh the small graded cells like the large ones.
+        let rho = spec.analytic_bulk_density_kgm3(t.boulder_volume_fraction);
+        assert!((t.bulk_density_kgm3 / rho - 1.0).abs() < 1e-12);
+        let count = t.material.iter().filter(|&&m| m == BOULDER).count() as f64;
+        let count_fraction = count / t.material.len() as f64;
+        assert!((count_fraction - t.boulder_volume_fraction).abs() > 1e-3);
+        // Boulder particles lie in their boulder, and some are the graded zone's fine ones.
+        for (p, id) in t.boulder_id.iter().enumerate() {
+            assert_eq!(t.material[p] == BOULDER, id.is_some());
+            if let Some(id) = id {
+                let b = t.boulders[*id as usize];
+                let r2: f64 = (0..3)
+                    .map(|k| (t.positions_m[p][k] - b.centre_m[k]).powi(2))
+                    .sum();
+                assert!(r2 <= 0.25 * b.diameter_m.powi(2) + 1e-9);
+            }
+        }
+        let cell = t.spacing_m.powi(3);
+        assert!((0..t.material.len()).any(|p| t.material[p] == BOULDER && volume(p) < 0.1 * cell));
+        assert_eq!(t, build(&spec).unwrap());
+        // The coarsest spacing must resolve D_min, as on the lattice.
+        spec.sfd.d_min_m = 2.5;
+        assert!(matches!(build(&spec), Err(TargetError::Unresolved { .. })));
     }
 
     #[test]
