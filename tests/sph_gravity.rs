@@ -84,3 +84,50 @@ fn relaxed_sphere_is_lithostatic_and_at_rest() {
         "E_grav = {e}, M = {m}"
     );
 }
+
+#[test]
+fn a_cached_field_is_renewed_on_both_its_step_and_its_time_schedule() {
+    use ejecta::sph::gravity::{GRAVITY_FIELDS, GRAVITY_TIME_FIELD, GravityModel};
+    let toml = SPHERE.replace(
+        "g = 1.0\n",
+        "g = 1.0\nupdate_every_steps = 3\nupdate_every_s = 0.01\n",
+    );
+    let scenario = Scenario::from_toml(&toml, Path::new("sphere.toml")).unwrap();
+    let GravityModel::SelfGravity(settings) = scenario.gravity else {
+        panic!("self-gravity expected");
+    };
+    assert_eq!(settings.update_every_s, 0.01);
+    let setup = scenario
+        .build(Path::new("sphere.toml"), Path::new("."))
+        .unwrap();
+    let mut sim = setup.into_simulation().unwrap();
+    sim.gravity = scenario.gravity;
+    sim.refresh().unwrap();
+    let computed_at = |sim: &ejecta::sph::integrator::Simulation| {
+        sim.particles.field(GRAVITY_TIME_FIELD).unwrap()[0]
+    };
+    assert_eq!(computed_at(&sim), 0.0);
+    let (mut last, mut renewals, mut skipped_on_time) = (0.0, 0, 0);
+    for _ in 0..60 {
+        let (step, start) = (sim.step, sim.time_s);
+        let fresh = sim
+            .gravity
+            .field(&sim.particles.position_m, &sim.particles.mass_kg, &[])
+            .acceleration_ms2;
+        sim.advance(f64::INFINITY).unwrap();
+        let due = step % 3 == 0 && start - last >= 0.01;
+        skipped_on_time += usize::from(step % 3 == 0 && !due);
+        if due {
+            renewals += 1;
+            last = start;
+            // Renewed with the field at the step's start.
+            assert_eq!(sim.particles.vector_field(&GRAVITY_FIELDS).unwrap(), fresh);
+        }
+        assert_eq!(computed_at(&sim), last, "step {step} at t = {start}");
+    }
+    // Both schedules held it back: the time at some multiples of 3, the step count otherwise.
+    assert!(
+        renewals >= 3 && skipped_on_time >= 3,
+        "{renewals} renewals, {skipped_on_time} skipped"
+    );
+}

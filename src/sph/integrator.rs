@@ -19,7 +19,7 @@ use super::derivatives::{
     evaluate_with_neighbours, limit_and_return,
 };
 use super::fracture::{DAMAGE_FIELD, FractureError, FractureState, Growth};
-use super::gravity::{GRAVITY_FIELDS, GravityModel};
+use super::gravity::{GRAVITY_FIELDS, GRAVITY_TIME_FIELD, GravityModel};
 use super::material_table::{SolidMaterial, SphMaterial};
 use super::neighbour_cache::SharedNeighbourCache;
 use super::neighbours::NeighbourError;
@@ -513,25 +513,45 @@ impl Simulation {
     /// configuration (gravity, damping, materials) or removing particles between steps. A
     /// cached gravity field is recomputed too.
     pub fn refresh(&mut self) -> Result<(), SolverError> {
-        if self.gravity_cache_steps().is_some() {
+        if self.gravity_cache_schedule().is_some() {
             self.update_gravity_cache();
         }
         self.derivatives = self.evaluate_at_current()?;
         Ok(())
     }
 
-    /// The refresh interval of a cached self-gravity field (`None`: evaluated every time).
-    fn gravity_cache_steps(&self) -> Option<u64> {
+    /// The renewal schedule of a cached self-gravity field, (steps, seconds) (`None`: evaluated
+    /// every time).
+    fn gravity_cache_schedule(&self) -> Option<(u64, f64)> {
         match &self.gravity {
-            GravityModel::SelfGravity(s) if s.update_every_steps > 1 => Some(s.update_every_steps),
+            GravityModel::SelfGravity(s) if s.update_every_steps > 1 || s.update_every_s > 0.0 => {
+                Some((s.update_every_steps.max(1), s.update_every_s))
+            }
             _ => None,
         }
     }
 
     /// The cached gravity field ([`GRAVITY_FIELDS`]) when the run caches it.
     fn cached_gravity(&self) -> Option<Vec<[f64; 3]>> {
-        self.gravity_cache_steps()?;
+        self.gravity_cache_schedule()?;
         self.particles.vector_field(&GRAVITY_FIELDS)
+    }
+
+    /// Whether the cached gravity field is due for renewal at the start of this step: none yet,
+    /// or `update_every_steps` divides the step and `update_every_s` has passed since it was
+    /// computed. A fixed schedule of steps and the stored time ([`GRAVITY_TIME_FIELD`]), so a
+    /// resumed run renews it at the same steps.
+    fn gravity_cache_due(&self, steps: u64, seconds: f64) -> bool {
+        if self.cached_gravity().is_none() {
+            return true;
+        }
+        // A checkpoint written before the time was stored renews on the step schedule alone.
+        let computed_at = self
+            .particles
+            .field(GRAVITY_TIME_FIELD)
+            .and_then(|t| t.first().copied())
+            .unwrap_or(f64::NEG_INFINITY);
+        self.step.is_multiple_of(steps) && self.time_s - computed_at >= seconds
     }
 
     /// Recomputes the cached gravity field at the current positions.
@@ -541,6 +561,11 @@ impl Simulation {
         let g = self.gravity.field(&p.position_m, &p.mass_kg, &removed);
         self.particles
             .set_vector_field(&GRAVITY_FIELDS, &g.acceleration_ms2);
+        let t = self.time_s;
+        self.particles
+            .field_mut(GRAVITY_TIME_FIELD)
+            .iter_mut()
+            .for_each(|x| *x = t);
     }
 
     /// The right-hand side at `view` with trial deviatoric stresses `stress` (when any material has
@@ -842,8 +867,8 @@ impl Simulation {
         // A cached gravity field is renewed on a fixed step schedule (so a resumed run, whose
         // checkpoint carries the cache, renews it at the same steps); the derivatives of the
         // current state keep the field they were evaluated with.
-        if let Some(k) = self.gravity_cache_steps()
-            && (self.step.is_multiple_of(k) || self.cached_gravity().is_none())
+        if let Some((steps, seconds)) = self.gravity_cache_schedule()
+            && self.gravity_cache_due(steps, seconds)
         {
             self.update_gravity_cache();
         }

@@ -37,11 +37,19 @@ pub struct GravitySettings {
     /// evaluates it at every right-hand side. Worth it where the field changes slowly on the
     /// step's scale, as in the late stage of an impact on a small body.
     pub update_every_steps: u64,
+    /// In a run: keep a cached field (as for `update_every_steps`) for at least this long (s)
+    /// of simulated time; it is renewed at the first step that both schedules allow. 0 (the
+    /// default) sets no time. Worth it where the steps are far shorter than the time on which
+    /// the body's field changes, as in a resolved shock phase (steps of 10⁻⁴ s).
+    pub update_every_s: f64,
 }
 
-/// Model-field names of the cached self-gravity acceleration (m/s²) when
-/// `update_every_steps` > 1.
+/// Model-field names of the cached self-gravity acceleration (m/s²) when the field is cached.
 pub const GRAVITY_FIELDS: [&str; 3] = ["gravity_ax", "gravity_ay", "gravity_az"];
+
+/// Model field holding the time (s) at which the cached field was computed (the same for
+/// every particle).
+pub const GRAVITY_TIME_FIELD: &str = "gravity_time";
 
 impl Default for GravitySettings {
     fn default() -> Self {
@@ -50,6 +58,7 @@ impl Default for GravitySettings {
             softening_m: 0.0,
             g: G_SI,
             update_every_steps: 1,
+            update_every_s: 0.0,
         }
     }
 }
@@ -70,9 +79,9 @@ pub enum GravityError {
 }
 
 impl GravitySettings {
-    /// Checks 0 < θ ≤ 1, ε ≥ 0 and G ≥ 0 (all finite).
+    /// Checks 0 < θ ≤ 1, ε ≥ 0, G ≥ 0 and `update_every_s` ≥ 0 (all finite).
     pub fn validate(&self) -> Result<(), GravityError> {
-        let checks: [(&'static str, f64, &'static str, bool); 3] = [
+        let checks: [(&'static str, f64, &'static str, bool); 4] = [
             (
                 "opening_angle",
                 self.opening_angle,
@@ -86,6 +95,12 @@ impl GravitySettings {
                 self.softening_m >= 0.0,
             ),
             ("g", self.g, "must be >= 0", self.g >= 0.0),
+            (
+                "update_every_s",
+                self.update_every_s,
+                "must be >= 0",
+                self.update_every_s >= 0.0,
+            ),
         ];
         for (key, value, requirement, ok) in checks {
             if !(value.is_finite() && ok) {
