@@ -864,9 +864,9 @@ impl Simulation {
     /// Advances by one step of at most `ceiling_s` (e.g. the time to the next output); returns
     /// the step taken. Fails on a collapsing step, a neighbour overflow or a non-finite state.
     pub fn advance(&mut self, ceiling_s: f64) -> Result<TimeStepLimit, SolverError> {
-        // A cached gravity field is renewed on a fixed step schedule (so a resumed run, whose
-        // checkpoint carries the cache, renews it at the same steps); the derivatives of the
-        // current state keep the field they were evaluated with.
+        // A cached gravity field is renewed on its schedule of steps and stored time (so a
+        // resumed run, whose checkpoint carries both, renews it at the same steps); the
+        // derivatives of the current state keep the field they were evaluated with.
         if let Some((steps, seconds)) = self.gravity_cache_schedule()
             && self.gravity_cache_due(steps, seconds)
         {
