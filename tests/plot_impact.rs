@@ -269,3 +269,94 @@ fn errors_name_the_missing_path() {
     let err = fails(&ejecta(tmp.path(), &["plot", "slice", s(&run)]));
     assert!(err.contains("line 3") && err.contains("`y`"), "{err}");
 }
+
+/// A run folder whose `diagnostics.csv` holds β_A = b + 0.02, β_B = b − 0.02 and the ejected mass
+/// m at t = 0, 20, 40, 60 s, with b = 2 + t / 100 · `beta_slope` and m = 1e6 t · `mass_factor`.
+fn history_run(root: &Path, name: &str, beta_slope: f64, mass_factor: f64) -> PathBuf {
+    let run = root.join(name);
+    fs::create_dir_all(&run).unwrap();
+    let mut csv = String::from("time_s,beta_a,beta_b,ejecta_mass_kg,cone_esc_1_deg\n");
+    for t in [0.0, 20.0, 40.0, 60.0] {
+        let b = 2.0 + t / 100.0 * beta_slope;
+        let m = 1e6 * t * mass_factor;
+        writeln!(csv, "{t},{},{},{m},140", b + 0.02, b - 0.02).unwrap();
+    }
+    fs::write(run.join("diagnostics.csv"), csv).unwrap();
+    run
+}
+
+#[test]
+fn history_command_tabulates_differences_and_draws_the_figure() {
+    let tmp = tempfile::tempdir().unwrap();
+    let a = history_run(tmp.path(), "ref", 1.0, 1.0);
+    let b = history_run(tmp.path(), "twice", 1.0, 1.1);
+    let out = common::ok(&ejecta(tmp.path(), &["plot", "history", s(&a), s(&b)]));
+    let rows: Vec<Vec<&str>> = out.lines().map(|l| l.split('\t').collect()).collect();
+    assert_eq!(rows.len(), 3, "{out}");
+    assert_eq!(rows[0][0], "run");
+    // Last output: t = 60 s, β_A = 2.62, β_B = 2.58, M = 6e7 kg; the second run has 10 % more
+    // mass at every t > 0 and the same β.
+    assert_eq!(&rows[1][..5], ["ref", "60", "2.6200", "2.5800", "6.0000e7"]);
+    assert_eq!(rows[2][0], "twice");
+    assert_eq!(rows[2][5], "0.00");
+    assert_eq!(rows[2][7], "10.00");
+    assert_eq!(rows[2][8], "10.00…10.00");
+    assert_eq!(png_size(&a.join("history.png")), (1400, 1060));
+    // One run: the top row only; --from-s drops the early outputs.
+    let one = tmp.path().join("one.png");
+    let out = common::ok(&ejecta(
+        tmp.path(),
+        &["plot", "history", s(&b), "--from-s", "30", "--out", s(&one)],
+    ));
+    assert!(
+        out.lines().nth(1).unwrap().starts_with("twice\t60\t"),
+        "{out}"
+    );
+    assert_eq!(png_size(&one), (1400, 560));
+}
+
+#[test]
+fn history_command_rejects_bad_input() {
+    let tmp = tempfile::tempdir().unwrap();
+    let a = history_run(tmp.path(), "ref", 1.0, 1.0);
+    let b = history_run(tmp.path(), "other", 2.0, 1.0);
+    let err = fails(&ejecta(
+        tmp.path(),
+        &["plot", "history", s(&a), s(&b), "--label", "only-one"],
+    ));
+    assert!(err.contains("1 --label for 2 runs"), "{err}");
+    let err = fails(&ejecta(
+        tmp.path(),
+        &["plot", "history", s(&a), "--tolerance-pct", "0"],
+    ));
+    assert!(err.contains("--tolerance-pct"), "{err}");
+    let diag = a.join("diagnostics.csv");
+    let err = fails(&ejecta(
+        tmp.path(),
+        &["plot", "history", s(&a), "--out", s(&diag)],
+    ));
+    assert!(err.contains("also an input"), "{err}");
+    let err = fails(&ejecta(
+        tmp.path(),
+        &["plot", "history", s(&a), "--from-s", "100"],
+    ));
+    assert!(err.contains("no output after t = 100 s"), "{err}");
+    // A diagnostics file without the ejected mass, and one with a bad cell.
+    fs::write(&diag, "time_s,beta_a,beta_b\n10,2,2\n").unwrap();
+    let err = fails(&ejecta(tmp.path(), &["plot", "history", s(&a)]));
+    assert!(err.contains("no `ejecta_mass_kg` column"), "{err}");
+    fs::write(
+        &diag,
+        "time_s,beta_a,beta_b,ejecta_mass_kg\n10,2,2,1\n20,x,2,1\n",
+    )
+    .unwrap();
+    let err = fails(&ejecta(tmp.path(), &["plot", "history", s(&a)]));
+    assert!(
+        err.contains("data row 2") && err.contains("`beta_a`"),
+        "{err}"
+    );
+    let bare = tmp.path().join("bare");
+    fs::create_dir_all(&bare).unwrap();
+    let err = fails(&ejecta(tmp.path(), &["plot", "history", s(&bare)]));
+    assert!(err.contains("diagnostics.csv not found"), "{err}");
+}

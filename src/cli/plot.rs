@@ -8,6 +8,7 @@ use inference::plot::corner::{CornerOptions, Series, corner_plot};
 
 use crate::invert::obsfile::ObsFile;
 use crate::plot::cone::{ConeSeries, NAMED_QUANTITIES, cone_figure, observed_cones};
+use crate::plot::history::{History, differences, history_figure};
 use crate::plot::runs::{
     ChengBand, LogAxes, RunTable, RunsColumns, RunsFigure, describe_skipped, runs_figure,
     select_points,
@@ -35,6 +36,10 @@ pub enum Figure {
     /// Ejecta-cone opening angle per speed band at the last output, with the observed ranges, and
     /// the named bands against time (cf. Raducan et al. 2024, Fig. 3).
     Cone(ConeArgs),
+    /// β (both methods) and the ejected mass against time for one or more impact runs, and each
+    /// run's differences from the first at common output times against a tolerance band (for
+    /// resolution studies and gates such as doubling the reduced sound speed).
+    History(HistoryArgs),
     /// Scatter of two columns of a campaign's training table (rows with status ok), with optional
     /// error bars, colour by a third column and the β(ρB) band implied by the observed Δv_T
     /// (cf. Raducan et al. 2024, Fig. 1).
@@ -108,6 +113,27 @@ pub struct ConeArgs {
     pub obs: PathBuf,
 }
 
+/// Arguments of `ejecta plot history`.
+#[derive(Debug, Args)]
+pub struct HistoryArgs {
+    /// Output folders of `ejecta simulate` (with `diagnostics.csv`); the first is the reference
+    /// the others are compared with.
+    #[arg(required = true, num_args = 1..)]
+    pub run_dirs: Vec<PathBuf>,
+    /// Legend labels, one per run, in order [default: each folder's name].
+    #[arg(long = "label", value_name = "LABEL")]
+    pub labels: Vec<String>,
+    /// Width of the tolerance band drawn about zero in the difference panels (per cent).
+    #[arg(long, default_value_t = 5.0, value_name = "PCT")]
+    pub tolerance_pct: f64,
+    /// Leave out the outputs before this time (s), e.g. to look at the plateau only.
+    #[arg(long, default_value_t = 0.0, value_name = "T")]
+    pub from_s: f64,
+    /// Output PNG [default: the first RUN_DIR/history.png].
+    #[arg(long, value_name = "F.png")]
+    pub out: Option<PathBuf>,
+}
+
 /// Arguments of `ejecta plot corner`.
 #[derive(Debug, Args)]
 pub struct CornerArgs {
@@ -147,6 +173,7 @@ pub fn run(args: &PlotArgs) -> Result<()> {
         Figure::Corner(c) => corner(c),
         Figure::Slice(a) => slice(a),
         Figure::Cone(a) => cone(a),
+        Figure::History(a) => history(a),
         Figure::Runs(a) => runs(a),
     }
 }
@@ -368,6 +395,104 @@ fn cone(args: &ConeArgs) -> Result<()> {
     }
     let title = format!("{}: ejecta cone", args.run_dir.display());
     cone_figure(&out, &title, &series, &observed, escape_speed_ms)?;
+    eprintln!("wrote {}", out.display());
+    Ok(())
+}
+
+fn history(args: &HistoryArgs) -> Result<()> {
+    if !args.labels.is_empty() && args.labels.len() != args.run_dirs.len() {
+        bail!(
+            "{} --label for {} runs: give one per run or none",
+            args.labels.len(),
+            args.run_dirs.len()
+        );
+    }
+    if !(args.tolerance_pct.is_finite() && args.tolerance_pct > 0.0) {
+        bail!(
+            "--tolerance-pct {}: must be a positive number",
+            args.tolerance_pct
+        );
+    }
+    if !args.from_s.is_finite() {
+        bail!("--from-s {}: must be a finite time", args.from_s);
+    }
+    let mut inputs = Vec::new();
+    for dir in &args.run_dirs {
+        check_run_dir(dir)?;
+        let diag = dir.join("diagnostics.csv");
+        if !diag.is_file() {
+            bail!("{} not found (written by impact runs)", diag.display());
+        }
+        inputs.push(diag);
+    }
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| args.run_dirs[0].join("history.png"));
+    let input_refs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
+    crate::provenance::ensure_distinct(&out, &input_refs)?;
+    let runs = inputs
+        .iter()
+        .enumerate()
+        .map(|(k, diag)| {
+            let label = args.labels.get(k).cloned().unwrap_or_else(|| {
+                let dir = &args.run_dirs[k];
+                dir.file_name().map_or_else(
+                    || dir.display().to_string(),
+                    |n| n.to_string_lossy().into_owned(),
+                )
+            });
+            History::read(diag, &label, args.from_s)
+        })
+        .collect::<Result<Vec<History>>>()?;
+    // The numbers behind the figure: each run at its last output, and its differences from the
+    // reference over their common outputs.
+    println!(
+        "run\tt_last_s\tbeta_a\tbeta_b\tejecta_mass_kg\tdbeta_pct_last\tdbeta_pct_range\tdmass_pct_last\tdmass_pct_range"
+    );
+    for (k, r) in runs.iter().enumerate() {
+        let i = r.time_s.len() - 1;
+        let mut line = format!(
+            "{}\t{}\t{:.4}\t{:.4}\t{:.4e}",
+            r.label, r.time_s[i], r.beta_a[i], r.beta_b[i], r.ejecta_mass_kg[i]
+        );
+        if k > 0 {
+            let d = differences(&runs[0], r);
+            if d.is_empty() {
+                eprintln!(
+                    "note: {} shares no output time with {}: no differences",
+                    r.label, runs[0].label
+                );
+            }
+            let span = |pick: fn(&crate::plot::history::Difference) -> f64| {
+                let v: Vec<f64> = d.iter().map(pick).filter(|v| v.is_finite()).collect();
+                let last = d.last().map_or(f64::NAN, pick);
+                let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+                let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                if v.is_empty() {
+                    format!("{last:.2}\t–")
+                } else {
+                    format!("{last:.2}\t{lo:.2}…{hi:.2}")
+                }
+            };
+            line.push_str(&format!(
+                "\t{}\t{}",
+                span(|d| d.beta_pct),
+                span(|d| d.ejecta_mass_pct)
+            ));
+        }
+        println!("{line}");
+    }
+    let title = if runs.len() == 1 {
+        format!("{}: β and ejected mass", runs[0].label)
+    } else {
+        format!(
+            "β and ejected mass: {} runs against {}",
+            runs.len(),
+            runs[0].label
+        )
+    };
+    history_figure(&out, &title, &runs, args.tolerance_pct)?;
     eprintln!("wrote {}", out.display());
     Ok(())
 }

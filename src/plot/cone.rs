@@ -10,7 +10,7 @@
 
 use std::path::Path;
 
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Context, Result, bail};
 use plotters::coord::Shift;
 use plotters::coord::ranged1d::ValueFormatter;
 use plotters::coord::types::RangedCoordf64;
@@ -94,7 +94,7 @@ impl ConeSeries {
     /// Reads the `time_s` and `cone_*_deg` columns of a `diagnostics.csv`; errors name the file,
     /// the data row and the column.
     pub fn read(path: &Path) -> Result<ConeSeries> {
-        let (mut rdr, header) = super::open_csv(path)?;
+        let (rdr, header) = super::open_csv(path)?;
         let time_col = header
             .iter()
             .position(|h| h == "time_s")
@@ -111,27 +111,15 @@ impl ConeSeries {
                 header.join(", ")
             );
         }
+        let wanted: Vec<usize> = std::iter::once(time_col).chain(cols).collect();
+        let rows = super::numeric_rows(path, rdr, &header, &wanted)?;
         let mut series = ConeSeries {
             time_s: Vec::new(),
             bands,
             angle_deg: Vec::new(),
         };
-        for (r, rec) in rdr.records().enumerate() {
-            let rec = rec.with_context(|| {
-                format!("{}: data row {}: malformed CSV", path.display(), r + 1)
-            })?;
-            let num = |j: usize| -> Result<f64> {
-                let text = rec.get(j).unwrap_or("");
-                text.parse::<f64>().map_err(|_| {
-                    anyhow!(
-                        "{}: data row {}, column `{}`: `{text}` is not a number",
-                        path.display(),
-                        r + 1,
-                        header[j]
-                    )
-                })
-            };
-            let t = num(time_col)?;
+        for (r, mut row) in rows.into_iter().enumerate() {
+            let t = row.remove(0);
             if !t.is_finite() {
                 bail!(
                     "{}: data row {}, column `time_s`: {t} is not finite",
@@ -140,9 +128,7 @@ impl ConeSeries {
                 );
             }
             series.time_s.push(t);
-            series
-                .angle_deg
-                .push(cols.iter().map(|&j| num(j)).collect::<Result<_>>()?);
+            series.angle_deg.push(row);
         }
         if series.time_s.is_empty() {
             bail!("{}: no data rows", path.display());

@@ -2,6 +2,7 @@
 //! needed — see `inference::plot::ensure_fonts`).
 
 pub mod cone;
+pub mod history;
 pub mod loo;
 pub mod runs;
 pub mod slice;
@@ -89,4 +90,36 @@ pub(crate) fn open_csv(path: &Path) -> anyhow::Result<(csv::Reader<std::fs::File
         .map(String::from)
         .collect();
     Ok((rdr, header))
+}
+
+/// The cells of columns `cols` (indices into `header`) of every data row of `rdr`, as numbers
+/// (`NaN` and `inf` accepted), row by row; errors name the file, the data row and the column.
+pub(crate) fn numeric_rows(
+    path: &Path,
+    mut rdr: csv::Reader<std::fs::File>,
+    header: &[String],
+    cols: &[usize],
+) -> anyhow::Result<Vec<Vec<f64>>> {
+    use anyhow::Context;
+    let mut rows = Vec::new();
+    for (r, rec) in rdr.records().enumerate() {
+        let rec =
+            rec.with_context(|| format!("{}: data row {}: malformed CSV", path.display(), r + 1))?;
+        let row = cols
+            .iter()
+            .map(|&j| {
+                let text = rec.get(j).unwrap_or("");
+                text.parse::<f64>().map_err(|_| {
+                    anyhow::anyhow!(
+                        "{}: data row {}, column `{}`: `{text}` is not a number",
+                        path.display(),
+                        r + 1,
+                        header[j]
+                    )
+                })
+            })
+            .collect::<anyhow::Result<Vec<f64>>>()?;
+        rows.push(row);
+    }
+    Ok(rows)
 }
