@@ -301,6 +301,14 @@ fn draw_beta(area: &Area<'_>, runs: &[History], t: (f64, f64)) -> Result<()> {
             .map_err(plot_err)?
             .label(r.label.clone())
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], c.stroke_width(2)));
+        // Markers at the outputs, so that a run with a single output shows too.
+        chart
+            .draw_series(
+                finite
+                    .iter()
+                    .map(|&i| Circle::new((r.time_s[i], r.beta(i)), 2, c.filled())),
+            )
+            .map_err(plot_err)?;
     }
     super::draw_legend(&mut chart, SeriesLabelPosition::LowerRight)
 }
@@ -317,15 +325,18 @@ fn draw_mass(area: &Area<'_>, runs: &[History], t: (f64, f64)) -> Result<()> {
     )?;
     for (k, r) in runs.iter().enumerate() {
         let c = colour(k);
+        let points: Vec<(f64, f64)> = r
+            .time_s
+            .iter()
+            .zip(&r.ejecta_mass_kg)
+            .map(|(&t, &m)| (t, m))
+            .filter(|(_, m)| m.is_finite())
+            .collect();
         chart
-            .draw_series(LineSeries::new(
-                r.time_s
-                    .iter()
-                    .zip(&r.ejecta_mass_kg)
-                    .map(|(&t, &m)| (t, m))
-                    .filter(|(_, m)| m.is_finite()),
-                c.stroke_width(2),
-            ))
+            .draw_series(points.iter().map(|&p| Circle::new(p, 2, c.filled())))
+            .map_err(plot_err)?;
+        chart
+            .draw_series(LineSeries::new(points, c.stroke_width(2)))
             .map_err(plot_err)?
             .label(r.label.clone())
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], c.stroke_width(2)));
