@@ -8,7 +8,7 @@ use inference::plot::corner::{CornerOptions, Series, corner_plot};
 
 use crate::invert::obsfile::ObsFile;
 use crate::plot::cone::{ConeSeries, NAMED_QUANTITIES, cone_figure, observed_cones};
-use crate::plot::history::{History, differences, history_figure};
+use crate::plot::history::{Difference, History, differences, history_figure};
 use crate::plot::runs::{
     ChengBand, LogAxes, RunTable, RunsColumns, RunsFigure, describe_skipped, runs_figure,
     select_points,
@@ -188,6 +188,24 @@ fn check_run_dir(dir: &Path) -> Result<()> {
     Ok(())
 }
 
+/// The run's `diagnostics.csv`, with an error naming the path when the run or the file is missing.
+fn diagnostics_of(run_dir: &Path) -> Result<PathBuf> {
+    check_run_dir(run_dir)?;
+    let diag = run_dir.join("diagnostics.csv");
+    if !diag.is_file() {
+        bail!("{} not found (written by impact runs)", diag.display());
+    }
+    Ok(diag)
+}
+
+/// The last component of `path` (the whole path when it has none), for titles and legends.
+fn file_label(path: &Path) -> String {
+    path.file_name().map_or_else(
+        || path.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    )
+}
+
 /// The run's summary.toml, or `None` (with a note) when it is absent.
 fn read_summary(dir: &Path) -> Result<Option<toml::Table>> {
     let path = dir.join("summary.toml");
@@ -347,11 +365,7 @@ fn slice(args: &SliceArgs) -> Result<()> {
 }
 
 fn cone(args: &ConeArgs) -> Result<()> {
-    check_run_dir(&args.run_dir)?;
-    let diag = args.run_dir.join("diagnostics.csv");
-    if !diag.is_file() {
-        bail!("{} not found (written by impact runs)", diag.display());
-    }
+    let diag = diagnostics_of(&args.run_dir)?;
     let out = args
         .out
         .clone()
@@ -416,15 +430,11 @@ fn history(args: &HistoryArgs) -> Result<()> {
     if !args.from_s.is_finite() {
         bail!("--from-s {}: must be a finite time", args.from_s);
     }
-    let mut inputs = Vec::new();
-    for dir in &args.run_dirs {
-        check_run_dir(dir)?;
-        let diag = dir.join("diagnostics.csv");
-        if !diag.is_file() {
-            bail!("{} not found (written by impact runs)", diag.display());
-        }
-        inputs.push(diag);
-    }
+    let inputs = args
+        .run_dirs
+        .iter()
+        .map(|dir| diagnostics_of(dir))
+        .collect::<Result<Vec<PathBuf>>>()?;
     let out = args
         .out
         .clone()
@@ -435,13 +445,11 @@ fn history(args: &HistoryArgs) -> Result<()> {
         .iter()
         .enumerate()
         .map(|(k, diag)| {
-            let label = args.labels.get(k).cloned().unwrap_or_else(|| {
-                let dir = &args.run_dirs[k];
-                dir.file_name().map_or_else(
-                    || dir.display().to_string(),
-                    |n| n.to_string_lossy().into_owned(),
-                )
-            });
+            let label = args
+                .labels
+                .get(k)
+                .cloned()
+                .unwrap_or_else(|| file_label(&args.run_dirs[k]));
             History::read(diag, &label, args.from_s)
         })
         .collect::<Result<Vec<History>>>()?;
@@ -464,7 +472,7 @@ fn history(args: &HistoryArgs) -> Result<()> {
                     r.label, runs[0].label
                 );
             }
-            let span = |pick: fn(&crate::plot::history::Difference) -> f64| {
+            let span = |pick: fn(&Difference) -> f64| {
                 let v: Vec<f64> = d.iter().map(pick).filter(|v| v.is_finite()).collect();
                 let last = d.last().map_or(f64::NAN, pick);
                 let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
@@ -542,10 +550,7 @@ fn runs(args: &RunsArgs) -> Result<()> {
             describe_skipped(&points.skipped)
         );
     }
-    let name = args.table.file_name().map_or_else(
-        || args.table.display().to_string(),
-        |n| n.to_string_lossy().into_owned(),
-    );
+    let name = file_label(&args.table);
     let title = format!(
         "{name}: {} vs {} ({} of {} runs)",
         args.y,

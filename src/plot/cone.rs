@@ -460,14 +460,7 @@ where
 
 /// Right panel: the named bands (the first three columns) against time, lines broken at NaN.
 fn draw_history(area: &DrawingArea<BitMapBackend, Shift>, series: &ConeSeries) -> Result<()> {
-    let (t0, t1) = series
-        .time_s
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &t| {
-            (a.min(t), b.max(t))
-        });
-    let t1 = if t1 > t0 { t1 } else { t0 + 1.0 };
-    let (t0, t1) = (t0 - 0.03 * (t1 - t0), t1 + 0.03 * (t1 - t0));
+    let (t0, t1) = super::time_axis(series.time_s.iter());
     let mut chart = ChartBuilder::on(area)
         .caption("Named bands against time", ("sans-serif", 16))
         .margin(15)

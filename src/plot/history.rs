@@ -186,7 +186,8 @@ fn draw(path: &Path, title: &str, runs: &[History], tolerance_pct: f64) -> Resul
     let root = root.titled(title, ("sans-serif", 20)).map_err(plot_err)?;
     let rows = if runs.len() > 1 { 2 } else { 1 };
     let panels = root.split_evenly((rows, 2));
-    let (t0, t1) = time_range(runs);
+    // The time axis shared by all panels.
+    let (t0, t1) = super::time_axis(runs.iter().flat_map(|r| r.time_s.iter()));
     draw_beta(&panels[0], runs, (t0, t1))?;
     draw_mass(&panels[1], runs, (t0, t1))?;
     if runs.len() > 1 {
@@ -215,25 +216,9 @@ fn draw(path: &Path, title: &str, runs: &[History], tolerance_pct: f64) -> Resul
     Ok(())
 }
 
-/// The time axis shared by all panels: the runs' outputs with 3 % margins.
-fn time_range(runs: &[History]) -> (f64, f64) {
-    let (lo, hi) = runs
-        .iter()
-        .flat_map(|r| r.time_s.iter())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &t| {
-            (a.min(t), b.max(t))
-        });
-    let hi = if hi > lo { hi } else { lo + 1.0 };
-    (lo - 0.03 * (hi - lo), hi + 0.03 * (hi - lo))
-}
-
 /// A value axis over the finite `values` with 5 % margins (`floor_zero`: from 0 when all ≥ 0).
-fn value_range(values: impl Iterator<Item = f64>, floor_zero: bool) -> (f64, f64) {
-    let (lo, hi) = values
-        .filter(|v| v.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-            (a.min(v), b.max(v))
-        });
+fn value_range<'a>(values: impl Iterator<Item = &'a f64>, floor_zero: bool) -> (f64, f64) {
+    let (lo, hi) = super::finite_range(values);
     if !lo.is_finite() {
         return (0.0, 1.0);
     }
@@ -270,9 +255,7 @@ fn chart<'a, 'b>(
 
 /// β against time: per run, the band between methods A and B and the line at their mean.
 fn draw_beta(area: &Area<'_>, runs: &[History], t: (f64, f64)) -> Result<()> {
-    let all = runs
-        .iter()
-        .flat_map(|r| r.beta_a.iter().chain(&r.beta_b).copied());
+    let all = runs.iter().flat_map(|r| r.beta_a.iter().chain(&r.beta_b));
     let mut chart = chart(
         area,
         "β (line: mean of methods A and B; band: between them)",
@@ -315,7 +298,7 @@ fn draw_beta(area: &Area<'_>, runs: &[History], t: (f64, f64)) -> Result<()> {
 
 /// The ejected mass against time.
 fn draw_mass(area: &Area<'_>, runs: &[History], t: (f64, f64)) -> Result<()> {
-    let all = runs.iter().flat_map(|r| r.ejecta_mass_kg.iter().copied());
+    let all = runs.iter().flat_map(|r| r.ejecta_mass_kg.iter());
     let mut chart = chart(
         area,
         "Ejected mass (faster than the local escape speed)",
@@ -448,10 +431,10 @@ mod tests {
 
     #[test]
     fn value_axes_cover_the_data() {
-        let (lo, hi) = value_range([1.0, f64::NAN, 3.0].into_iter(), false);
+        let (lo, hi) = value_range([1.0, f64::NAN, 3.0].iter(), false);
         assert!(lo < 1.0 && lo > 0.8 && hi > 3.0 && hi < 3.2);
-        let (lo, _) = value_range([1.0, 3.0].into_iter(), true);
+        let (lo, _) = value_range([1.0, 3.0].iter(), true);
         assert!(lo < 0.0);
-        assert_eq!(value_range([f64::NAN].into_iter(), true), (0.0, 1.0));
+        assert_eq!(value_range([f64::NAN].iter(), true), (0.0, 1.0));
     }
 }

@@ -55,11 +55,11 @@ fn draw_panel(area: &DrawingArea<BitMapBackend, Shift>, p: &LooPanel) -> Result<
     let upper: Vec<f64> = (0..n).map(|i| p.mean[i] + 2.0 * p.sd[i]).collect();
     // Positive outputs spanning decades (e.g. ejected mass) are drawn on log axes.
     let all_pos = p.actual.iter().chain(p.mean).all(|v| *v > 0.0);
-    let (amin, amax) = finite_range(p.actual.iter().chain(p.mean));
+    let (amin, amax) = super::finite_range(p.actual.iter().chain(p.mean));
     let log = all_pos && amax / amin > 100.0;
     let floor = amin / 10.0;
     let t = |v: f64| if log { v.max(floor).log10() } else { v };
-    let (lo, hi) = finite_range(
+    let (lo, hi) = super::finite_range(
         p.actual
             .iter()
             .chain(p.mean)
@@ -124,11 +124,4 @@ fn draw_panel(area: &DrawingArea<BitMapBackend, Shift>, p: &LooPanel) -> Result<
         .draw_series((0..n).map(|i| Circle::new((t(p.actual[i]), t(p.mean[i])), 3, blue.filled())))
         .map_err(plot_err)?;
     Ok(())
-}
-
-fn finite_range<'a>(v: impl Iterator<Item = &'a f64>) -> (f64, f64) {
-    v.filter(|x| x.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
-            (a.min(x), b.max(x))
-        })
 }

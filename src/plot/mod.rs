@@ -123,3 +123,18 @@ pub(crate) fn numeric_rows(
     }
     Ok(rows)
 }
+
+/// The smallest and largest finite values (`(inf, -inf)` when there are none).
+pub(crate) fn finite_range<'a>(v: impl Iterator<Item = &'a f64>) -> (f64, f64) {
+    v.filter(|x| x.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        })
+}
+
+/// A time axis over the output times `t` with 3 % margins (1 s wide for a single time).
+pub(crate) fn time_axis<'a>(t: impl Iterator<Item = &'a f64>) -> (f64, f64) {
+    let (lo, hi) = finite_range(t);
+    let hi = if hi > lo { hi } else { lo + 1.0 };
+    (lo - 0.03 * (hi - lo), hi + 0.03 * (hi - lo))
+}
