@@ -90,6 +90,7 @@ fn rod(sign: f64, seed: u64) -> Simulation {
         }),
         damage: 0.0,
         fracture: Some(weibull),
+        weakening: None,
     })];
     let config = SolverConfig {
         rhs: RhsConfig {

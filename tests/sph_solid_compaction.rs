@@ -256,6 +256,7 @@ fn porous_solid_loads_with_the_porous_modulus_and_compacts_at_yield() {
         strength: strength.clone(),
         damage: 0.0,
         fracture: None,
+        weakening: None,
     })]);
     let interior: Vec<usize> = (5..N_PART - 5).collect();
     let (mut worst_elastic, mut worst_plastic, mut worst_qs) = (0.0f64, 0.0f64, 0.0f64);

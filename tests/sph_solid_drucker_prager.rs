@@ -63,6 +63,7 @@ fn unconfined_compression_yields_at_the_closed_form_and_never_above_the_surface(
         strength: strength.clone(),
         damage: 1.0,
         fracture: None,
+        weakening: None,
     })];
     let materials = vec![SphMaterial {
         name: "rock".into(),

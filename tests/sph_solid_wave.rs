@@ -104,6 +104,7 @@ fn longitudinal_wave_speed_within_two_percent() {
         }),
         damage: 0.0,
         fracture: None,
+        weakening: None,
     })];
     let config = SolverConfig {
         rhs: RhsConfig {

@@ -60,6 +60,8 @@ impl History {
             beta_b: Vec::new(),
             ejecta_mass_kg: Vec::new(),
         };
+        // Times must increase over the whole file, not only among the rows kept.
+        let mut previous_s = f64::NEG_INFINITY;
         for (r, row) in rows.iter().enumerate() {
             let t = row[0];
             if !t.is_finite() {
@@ -69,13 +71,14 @@ impl History {
                     r + 1
                 );
             }
-            if h.time_s.last().is_some_and(|&last| t <= last) {
+            if t <= previous_s {
                 bail!(
                     "{}: data row {}: time_s = {t} does not increase",
                     path.display(),
                     r + 1
                 );
             }
+            previous_s = t;
             if t <= 0.0 || t < from_s {
                 continue;
             }
@@ -427,6 +430,33 @@ mod tests {
         assert_eq!(d[1].time_s, 60.0);
         assert!((d[1].beta_pct + 5.0).abs() < 1e-9);
         assert!((d[1].ejecta_mass_pct - 10.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn times_must_increase_also_before_the_rows_kept() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("diagnostics.csv");
+        let header = "time_s,beta_a,beta_b,ejecta_mass_kg\n";
+        // Row 3 goes back in time, before both the t <= 0 and the --from-s cuts.
+        std::fs::write(
+            &path,
+            format!("{header}0,1,1,0\n20,2,2,1\n10,2,2,1\n30,2,2,1\n"),
+        )
+        .unwrap();
+        for from_s in [0.0, 25.0] {
+            let err = History::read(&path, "r", from_s).unwrap_err().to_string();
+            assert!(
+                err.contains("data row 3") && err.contains("does not increase"),
+                "{err}"
+            );
+        }
+        // A repeated t = 0 row is caught as well.
+        std::fs::write(&path, format!("{header}0,1,1,0\n0,1,1,0\n20,2,2,1\n")).unwrap();
+        let err = History::read(&path, "r", 0.0).unwrap_err().to_string();
+        assert!(err.contains("data row 2"), "{err}");
+        std::fs::write(&path, format!("{header}0,1,1,0\n20,2,2,1\n30,2,2,1\n")).unwrap();
+        let h = History::read(&path, "r", 25.0).unwrap();
+        assert_eq!(h.time_s, [30.0]);
     }
 
     #[test]

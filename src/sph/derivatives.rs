@@ -248,7 +248,6 @@ pub fn evaluate_with_neighbours(
             }
         })
         .unzip();
-    let distension: Option<Vec<f64>> = porosity.map(|_| alpha);
 
     // Strength: P after the model's tension treatment, S returned onto the yield surface.
     let returned: Option<Vec<Tensor3>> = stress.map(|sv| {
@@ -263,6 +262,7 @@ pub fn evaluate_with_neighbours(
                         *p,
                         &sv.deviatoric_stress_pa[i],
                         density[i],
+                        alpha[i],
                     );
                     *p = pr;
                     s
@@ -271,6 +271,7 @@ pub fn evaluate_with_neighbours(
             })
             .collect()
     });
+    let distension: Option<Vec<f64>> = porosity.map(|_| alpha);
     // S/ρ² per particle as six components: the pair loop reads each neighbour's.
     let s_over_rho2: Vec<Sym3> = returned.as_ref().map_or_else(Vec::new, |s| {
         s.par_iter()
@@ -587,7 +588,9 @@ impl PairLoop<'_> {
 }
 
 /// P after the strength model's treatment of tension, and the trial S returned onto the yield
-/// surface at that P, both at the particle's damage `damage` (physics.md §5, §6). The plastic work is not added to u separately: the
+/// surface at that P, both at the particle's damage `damage`, bulk density `density_kgm3` and
+/// distension `distension` (1 if dense; these two enter only through the low-density
+/// weakening; physics.md §5, §6). The plastic work is not added to u separately: the
 /// energy equation's stress work with the returned S already contains it
 /// (`strength::radial_return`).
 #[inline]
@@ -597,12 +600,11 @@ pub fn limit_and_return(
     pressure_pa: f64,
     s_trial: &Tensor3,
     density_kgm3: f64,
+    distension: f64,
 ) -> (f64, Tensor3) {
-    let p = solid.strength.limit_tension(pressure_pa, damage);
-    let r =
-        solid
-            .strength
-            .return_to_yield(s_trial, p, damage, solid.shear_modulus_pa, density_kgm3);
+    let strength = solid.strength_at(density_kgm3, distension);
+    let p = strength.limit_tension(pressure_pa, damage);
+    let r = strength.return_to_yield(s_trial, p, damage, solid.shear_modulus_pa, density_kgm3);
     (p, r.stress)
 }
 
@@ -864,6 +866,7 @@ mod tests {
             }),
             damage: 0.0,
             fracture: None,
+            weakening: None,
         };
         let solids = [Some(solid.clone())];
         let k = Kernel::new(KernelKind::CubicSpline, 3);
@@ -896,7 +899,7 @@ mod tests {
         let ps: Vec<(f64, f64, Tensor3)> = (0..n)
             .map(|i| {
                 let (p, c) = eos.pressure_sound_speed(rho[i], u[i]);
-                let (p, s) = limit_and_return(&solid, 0.0, p, &s[i], rho[i]);
+                let (p, s) = limit_and_return(&solid, 0.0, p, &s[i], rho[i], 1.0);
                 (p, c, s)
             })
             .collect();

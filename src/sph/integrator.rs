@@ -1090,13 +1090,20 @@ impl Simulation {
             None => Vec::new(),
         };
         let solids = &self.solids;
+        // α enters only the low-density weakening; empty when no material has one.
+        let weakened = solids.iter().flatten().any(|s| s.weakening.is_some());
+        let distension: Vec<f64> = match p.field(DISTENSION_FIELD) {
+            Some(a) if weakened => a.to_vec(),
+            _ => Vec::new(),
+        };
         (&mut p.pressure_pa[..], &mut s[..])
             .into_par_iter()
             .enumerate()
             .for_each(|(i, (pr, si))| {
                 if let Some(solid) = &solids[mat[i] as usize] {
                     let d = damage.get(i).copied().unwrap_or(solid.damage);
-                    (*pr, *si) = limit_and_return(solid, d, *pr, si, rho[i]);
+                    let a = distension.get(i).copied().unwrap_or(1.0);
+                    (*pr, *si) = limit_and_return(solid, d, *pr, si, rho[i], a);
                 }
             });
         p.set_deviatoric_stress(&s);

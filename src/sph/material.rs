@@ -11,7 +11,8 @@ use crate::sph::fracture::Weibull;
 use crate::sph::fracture::grady_kipp::young_modulus_pa;
 use crate::sph::porosity::{CrushCurve, PAlpha};
 use crate::sph::strength::{
-    Collins, DruckerPrager, ParameterError, StrengthModel, VonMises, YieldConvention, check_param,
+    Collins, DruckerPrager, LowDensityWeakening, ParameterError, StrengthModel, VonMises,
+    YieldConvention, check_param,
 };
 
 /// Names accepted by [`Material::builtin`], in a stable order.
@@ -92,6 +93,9 @@ pub struct SolidParams {
     /// Damage D ∈ [0, 1] at the start (1 for an already fragmented granular matrix).
     #[serde(default)]
     pub initial_damage: f64,
+    /// Low-density weakening of the strength model's cohesion (physics.md §5); absent: none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub low_density_weakening: Option<LowDensityWeakening>,
 }
 
 impl SolidParams {
@@ -118,6 +122,9 @@ impl SolidParams {
             m.validate()?;
         }
         if let Some(m) = &self.fracture {
+            m.validate()?;
+        }
+        if let Some(m) = &self.low_density_weakening {
             m.validate()?;
         }
         Ok(())
@@ -271,6 +278,7 @@ impl Material {
                 porosity: porosity_model,
                 fracture: None,
                 initial_damage: 1.0,
+                low_density_weakening: None,
             }),
         };
         material.validate()?;
@@ -337,6 +345,7 @@ impl Material {
                 }),
                 fracture: Some(fracture),
                 initial_damage: 0.0,
+                low_density_weakening: None,
             }),
             eos: Eos::Tillotson(eos),
         };
@@ -361,6 +370,7 @@ impl Material {
                 porosity: None,
                 fracture: None,
                 initial_damage: 0.0,
+                low_density_weakening: None,
             }),
         }
     }

@@ -81,6 +81,15 @@ impl Eos {
 }
 
 impl Eos {
+    /// The reference (zero-pressure) density ρ0 of a solid law; `None` for a gas.
+    pub fn reference_density_kgm3(&self) -> Option<f64> {
+        match self {
+            Eos::Tillotson(m) => Some(m.rho0_kgm3),
+            Eos::Murnaghan(m) => Some(m.rho0_kgm3),
+            Eos::IdealGas(_) => None,
+        }
+    }
+
     /// False for laws in which u does not enter P (Murnaghan, the late-stage law): the
     /// time-step control then ignores the energy change.
     pub fn depends_on_internal_energy(&self) -> bool {

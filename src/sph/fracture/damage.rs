@@ -374,6 +374,7 @@ mod tests {
                 seed,
                 ..Weibull::calibrated(1e7, young_modulus_pa(K, G), 1e-3, 9.0)
             }),
+            weakening: None,
         };
         (p, mats, vec![Some(solid.clone()), Some(solid)])
     }

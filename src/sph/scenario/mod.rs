@@ -617,7 +617,7 @@ impl Scenario {
         let h_factor = h_factor_for_neighbours(self.target_neighbours(), dim);
         let names: Vec<&String> = self.materials.keys().collect();
         let mut materials = Vec::with_capacity(names.len());
-        let mut solids = Vec::with_capacity(names.len());
+        let mut solid_params = Vec::with_capacity(names.len());
         let mut porosity = Vec::with_capacity(names.len());
         for (name, spec) in &self.materials {
             let library = spec
@@ -635,7 +635,7 @@ impl Scenario {
                 .solid
                 .as_ref()
                 .or_else(|| library.as_ref().and_then(|m| m.solid()));
-            solids.push(solid.and_then(SolidMaterial::from_params));
+            solid_params.push(solid.cloned());
             porosity.push(solid.and_then(|s| s.porosity));
             let eos = match (&spec.eos, library) {
                 (Some(e), _) => e.clone(),
@@ -707,6 +707,23 @@ impl Scenario {
         if !fixed_velocity.contains(&true) {
             fixed_velocity.clear();
         }
+        // After the target block has set each EOS's ρ0 to the grain density: the weakening's
+        // reference density is taken from the EOS as built.
+        let solids = solid_params
+            .iter()
+            .zip(&materials)
+            .zip(&names)
+            .map(|((solid, mat), name)| match solid {
+                Some(s) => {
+                    SolidMaterial::from_params(s, &mat.eos).map_err(|e| ScenarioError::Invalid {
+                        path: path.to_path_buf(),
+                        key: format!("materials.{name}.solid.low_density_weakening"),
+                        message: e.to_string(),
+                    })
+                }
+                None => Ok(None),
+            })
+            .collect::<Result<Vec<_>, _>>()?;
         let h_lo = particles
             .smoothing_length_m
             .iter()

@@ -7,6 +7,8 @@
 //! - [`drucker_prager`]: the simple cohesive–frictional yield surface of a fully damaged
 //!   granular matrix (cohesion Y0, friction f), which is what the inversion varies;
 //! - [`von_mises`]: constant yield strength (for elastic–plastic tests and metals);
+//! - [`low_density`]: the weakening of the cohesion of material expanded below its reference
+//!   density, a factor on any of the models above;
 //! - [`tensor`]: 3×3 tensor helpers.
 //!
 //! The return onto the yield surface, [`radial_return`], is shared by all strength models.
@@ -15,11 +17,13 @@
 pub mod collins;
 pub mod drucker_prager;
 pub mod hooke;
+pub mod low_density;
 pub mod tensor;
 pub mod von_mises;
 
 pub use collins::Collins;
 pub use drucker_prager::DruckerPrager;
+pub use low_density::LowDensityWeakening;
 pub use tensor::Tensor3;
 pub use von_mises::VonMises;
 
@@ -175,6 +179,27 @@ impl StrengthModel {
             }
             StrengthModel::Collins(m) => m.release_tension(pressure_pa, damage),
             StrengthModel::DruckerPrager(m) => m.limit_pressure(pressure_pa),
+        }
+    }
+
+    /// The same model with its zero-pressure strength multiplied by `factor` (the low-density
+    /// weakening, [`low_density`]): both cohesions of Collins, the cohesion of Drucker–Prager
+    /// (and with it the tension cap P ≥ −Y0) and the yield strength of von Mises. The
+    /// friction terms and the cap Y_M are kept.
+    pub fn with_cohesion_scaled(&self, factor: f64) -> StrengthModel {
+        match *self {
+            StrengthModel::VonMises(m) => StrengthModel::VonMises(VonMises {
+                yield_strength_pa: factor * m.yield_strength_pa,
+            }),
+            StrengthModel::Collins(m) => StrengthModel::Collins(Collins {
+                cohesion_intact_pa: factor * m.cohesion_intact_pa,
+                cohesion_damaged_pa: factor * m.cohesion_damaged_pa,
+                ..m
+            }),
+            StrengthModel::DruckerPrager(m) => StrengthModel::DruckerPrager(DruckerPrager {
+                cohesion_pa: factor * m.cohesion_pa,
+                ..m
+            }),
         }
     }
 
