@@ -176,6 +176,33 @@ fn graded_example_refines_the_impact_site() {
         "{near:?}"
     );
 
+    // With low-density weakening on the matrix, η is taken against the grain density the
+    // target block sets (2 800 here, not the example's EOS ρ0 of 3 200).
+    let weak = edited_example(
+        "dart-graded.toml",
+        &[
+            (
+                "[materials.matrix.solid.porosity]",
+                "[materials.matrix.solid.low_density_weakening]\n\n[materials.matrix.solid.porosity]",
+            ),
+            ("grain_density_kgm3 = 3200.0", "grain_density_kgm3 = 2800.0"),
+        ],
+    );
+    let tmp = tempfile::tempdir().unwrap();
+    let weak_path = tmp.path().join("weak.toml");
+    std::fs::write(&weak_path, weak).unwrap();
+    let setup = ejecta::sph::scenario::Scenario::load(&weak_path)
+        .unwrap()
+        .build(&weak_path, root)
+        .unwrap();
+    let matrix = setup
+        .materials
+        .iter()
+        .position(|m| m.name == "matrix")
+        .unwrap();
+    let w = setup.solids[matrix].as_ref().unwrap().weakening.unwrap();
+    assert_eq!(w.matrix_reference_density_kgm3, 2800.0);
+
     let bad = edited_example(
         "dart-graded.toml",
         &[(
@@ -183,7 +210,6 @@ fn graded_example_refines_the_impact_site() {
             "core_radius_m = 10.0\ncore_raduis_m = 9.0",
         )],
     );
-    let tmp = tempfile::tempdir().unwrap();
     let bad_path = tmp.path().join("graded.toml");
     std::fs::write(&bad_path, bad).unwrap();
     let err = ejecta::sph::scenario::Scenario::load(&bad_path)

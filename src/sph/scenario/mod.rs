@@ -978,6 +978,41 @@ internal_energy_jkg = 0.0
         assert!(inert.contains("seed = 7"), "{inert}");
         let e = Scenario::from_toml(&inert, path).unwrap_err().to_string();
         assert!(e.contains("materials.rock.solid.fracture"), "{e}");
+        // Low-density weakening takes its reference density from the EOS (basalt-murnaghan's
+        // ρ0); on a gas it is refused, and a bad curve parameter names its key.
+        let weak = text.replace(
+            "yield_limit_pa = 1e9 } }",
+            "yield_limit_pa = 1e9 }, low_density_weakening = { factor_at_limit = 0.4 } }",
+        );
+        let setup = Scenario::from_toml(&weak, path)
+            .unwrap()
+            .build(path, Path::new("."))
+            .unwrap();
+        let w = setup.solids[2]
+            .as_ref()
+            .unwrap()
+            .weakening
+            .expect("weakening");
+        assert_eq!(w.curve.factor_at_limit, 0.4);
+        assert_eq!(w.matrix_reference_density_kgm3, 2860.0);
+        let gas = weak.replace(
+            "library = \"ideal-gas\"",
+            "library = \"ideal-gas\"\nsolid = { shear_modulus_pa = 0.0, strength = { type = \"von-mises\", \
+             yield_strength_pa = 1.0 }, low_density_weakening = {} }",
+        );
+        let e = Scenario::from_toml(&gas, path)
+            .unwrap()
+            .build(path, Path::new("."))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("materials.gas.solid.low_density_weakening") && e.contains("ideal gas"),
+            "{e}"
+        );
+        let e = Scenario::from_toml(&weak.replace("0.4 }", "2.0 }"), path)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("factor_at_limit"), "{e}");
         // A bad solid parameter names the key.
         let bad = text.replace("shear_modulus_pa = 22.7e9", "shear_modulus_pa = -1.0");
         let e = Scenario::from_toml(&bad, path).unwrap_err().to_string();

@@ -278,6 +278,43 @@ mod tests {
     }
 
     #[test]
+    fn scaled_cohesion_keeps_the_friction() {
+        let dp = StrengthModel::DruckerPrager(DruckerPrager {
+            cohesion_pa: 100.0,
+            friction: 0.55,
+            yield_limit_pa: 1e9,
+            yield_convention: YieldConvention::SqrtJ2,
+        })
+        .with_cohesion_scaled(0.5);
+        assert_eq!(dp.yield_strength_pa(1000.0, 1.0), 600.0);
+        assert_eq!(dp.yield_strength_pa(-20.0, 1.0), 30.0);
+        assert_eq!(dp.limit_tension(-1e3, 1.0), -50.0);
+        let collins = Collins {
+            cohesion_intact_pa: 1e5,
+            friction_intact: 1.5,
+            yield_limit_pa: 1.5e9,
+            cohesion_damaged_pa: 1e3,
+            friction_damaged: 0.8,
+            yield_convention: YieldConvention::SqrtJ2,
+        };
+        let scaled = StrengthModel::Collins(collins).with_cohesion_scaled(0.25);
+        assert_eq!(scaled.yield_strength_pa(0.0, 0.0), 0.25e5);
+        assert_eq!(scaled.yield_strength_pa(0.0, 1.0), 250.0);
+        assert_eq!(scaled.limit_tension(-1e4, 1.0), -250.0);
+        // The friction slope of the damaged branch is unchanged.
+        let slope = scaled.yield_strength_pa(2e3, 1.0) - scaled.yield_strength_pa(1e3, 1.0);
+        assert!((slope - 800.0).abs() < 1e-9, "{slope}");
+        let vm = StrengthModel::VonMises(VonMises {
+            yield_strength_pa: 1e8,
+        })
+        .with_cohesion_scaled(0.1);
+        assert_eq!(vm.yield_strength_pa(5e6, 0.0), 1e7);
+        // A factor of 1 is the model itself.
+        let one = StrengthModel::Collins(collins).with_cohesion_scaled(1.0);
+        assert_eq!(one, StrengthModel::Collins(collins));
+    }
+
+    #[test]
     fn von_mises_tension_is_reduced_by_damage() {
         let vm = StrengthModel::VonMises(VonMises {
             yield_strength_pa: 1e8,
