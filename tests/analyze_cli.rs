@@ -154,3 +154,81 @@ fn bad_snapshots_fail_cleanly() {
     let e = fails(&ejecta(d, &a));
     assert!(e.contains("impact-direction"), "{e}");
 }
+
+/// With `--initial`, the summary says where the ejecta were launched: the mass-weighted
+/// quantiles of the pre-impact distance from the impact axis. Here half the ejecta start 10 m
+/// and half 20 m from the axis through the top of the ball (0, 0, 50).
+#[test]
+fn launch_distances_from_the_initial_snapshot() {
+    let dir = tempfile::tempdir().unwrap();
+    let (text, _) = snapshot();
+    fs::write(dir.path().join("snap.csv"), &text).unwrap();
+    let mut initial = String::new();
+    let mut ejecta_row = 0;
+    for (k, line) in text.lines().enumerate() {
+        let f: Vec<&str> = line.split(',').collect();
+        if k == 0 {
+            let _ = writeln!(initial, "{line}");
+            continue;
+        }
+        let x: Vec<f64> = f[..3].iter().map(|c| c.parse().unwrap()).collect();
+        let rest = f[6..].join(",");
+        if x.iter().map(|c| c * c).sum::<f64>().sqrt() < 100.0 {
+            // The ball stays where it is.
+            let _ = writeln!(initial, "{},{},{},0,0,0,{rest}", x[0], x[1], x[2]);
+        } else {
+            // Ejecta (at 250 m now): alternately 10 and 20 m from the axis, 5 m below the top.
+            let r = if ejecta_row % 2 == 0 { 10.0 } else { 20.0 };
+            let phi = f64::from(ejecta_row) * 0.01;
+            ejecta_row += 1;
+            let _ = writeln!(
+                initial,
+                "{},{},45,0,0,0,{rest}",
+                r * phi.cos(),
+                r * phi.sin()
+            );
+        }
+    }
+    assert_eq!(ejecta_row, 2000);
+    fs::write(dir.path().join("initial.csv"), initial).unwrap();
+    let args = [
+        "analyze",
+        "snap.csv",
+        "--impactor-mass-kg",
+        "10",
+        "--impact-speed-m-s",
+        "1000",
+        "--initial",
+        "initial.csv",
+    ];
+    let t: toml::Table = toml::from_str(&ok(&ejecta(dir.path(), &args))).unwrap();
+    let o = &t["ejecta_origin"];
+    let point: Vec<f64> = o["impact_point_m"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_float().unwrap())
+        .collect();
+    assert_eq!(point, [0.0, 0.0, 50.0]);
+    assert_eq!(field(&t, "ejecta_origin", "escaping_mass_kg"), 20_000.0);
+    for (key, expect) in [
+        ("launch_distance_p10_m", 10.0),
+        ("launch_distance_p50_m", 10.0),
+        ("launch_distance_p90_m", 20.0),
+    ] {
+        let got = field(&t, "ejecta_origin", key);
+        assert!((got - expect).abs() < 1e-9, "{key} = {got}");
+    }
+    // An impact point 10 m off the axis moves the quantiles; a malformed one is refused.
+    let mut shifted = args.to_vec();
+    shifted.extend(["--impact-point", "10,0,50"]);
+    let t: toml::Table = toml::from_str(&ok(&ejecta(dir.path(), &shifted))).unwrap();
+    assert!(field(&t, "ejecta_origin", "launch_distance_p10_m") < 10.0);
+    let mut bad = args.to_vec();
+    bad.extend(["--impact-point", "10,0"]);
+    let e = fails(&ejecta(dir.path(), &bad));
+    assert!(e.contains("impact-point"), "{e}");
+    // Without --initial there is no origin table.
+    let t: toml::Table = toml::from_str(&ok(&ejecta(dir.path(), &args[..6]))).unwrap();
+    assert!(!t.contains_key("ejecta_origin"));
+}

@@ -10,8 +10,10 @@ use serde::Serialize;
 
 use crate::diagnostics::beta::Impact;
 use crate::diagnostics::cone::{ConeSettings, SpeedBand};
+use crate::diagnostics::dot;
 use crate::diagnostics::ejecta::{EscapeSettings, ParticleView, PotentialModel, mean_spacing_m};
 use crate::diagnostics::evaluate::{Displacement, Settings as EvalSettings, evaluate};
+use crate::diagnostics::launch::launch_sites;
 use crate::diagnostics::snapshot;
 use crate::provenance;
 use crate::sph::gravity::G_SI;
@@ -78,6 +80,11 @@ pub struct AnalyzeArgs {
     /// (m/ρ)^(1/3) over the initial snapshot (needs its density column).
     #[arg(long, requires = "initial")]
     pub displacement_threshold_m: Option<f64>,
+    /// Impact point "x,y,z" (m) for the launch distances of the ejecta (needs --initial).
+    /// Default: the initial particle farthest along the cone axis (the top of the target for a
+    /// head-on impact from above).
+    #[arg(long, value_name = "X,Y,Z", requires = "initial")]
+    pub impact_point: Option<String>,
     /// Simulation time of the snapshot (s), copied into the summary.
     #[arg(long)]
     pub time_s: Option<f64>,
@@ -143,6 +150,18 @@ struct Summary {
     shape: ShapeOut,
     classification: ClassOut,
     cone: Vec<ConeOut>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    ejecta_origin: Option<OriginOut>,
+}
+
+/// Launch distances of the ejecta from the impact axis (with --initial).
+#[derive(Debug, Serialize)]
+struct OriginOut {
+    impact_point_m: [f64; 3],
+    escaping_mass_kg: f64,
+    launch_distance_p10_m: f64,
+    launch_distance_p50_m: f64,
+    launch_distance_p90_m: f64,
 }
 
 #[derive(Debug, Serialize)]
@@ -289,6 +308,14 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
         None => None,
     };
     let threshold = initial.as_ref().map(|i| i.1);
+    let impact_point = match (&args.impact_point, &initial) {
+        (Some(t), _) => Some(parse_vec3("impact-point", t)?),
+        (None, Some((x0, _))) => x0
+            .iter()
+            .copied()
+            .max_by(|a, b| dot(*a, axis).total_cmp(&dot(*b, axis))),
+        (None, None) => None,
+    };
     let settings = EvalSettings {
         escape,
         impact,
@@ -307,6 +334,25 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
         }),
     )
     .with_context(|| format!("diagnostics of {}", args.snapshot.display()))?;
+    let origin = match (&initial, impact_point) {
+        (Some((x0, _)), Some(point)) => launch_sites(
+            x0,
+            &snap.mass_kg,
+            &d.classification.escaping,
+            point,
+            axis,
+            &[0.1, 0.5, 0.9],
+        )
+        .context("launch distances of the ejecta")?
+        .map(|l| OriginOut {
+            impact_point_m: point,
+            escaping_mass_kg: l.mass_kg,
+            launch_distance_p10_m: l.distance_m[0],
+            launch_distance_p50_m: l.distance_m[1],
+            launch_distance_p90_m: l.distance_m[2],
+        }),
+        _ => None,
+    };
     let (c, b, sh, m_ej, displaced) = (
         &d.classification,
         &d.beta,
@@ -376,6 +422,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
                 omega_axisymmetric_deg: k.omega_axisymmetric_deg,
             })
             .collect(),
+        ejecta_origin: origin,
     };
     let text = toml::to_string(&summary).context("cannot render the summary as TOML")?;
     match &args.out {

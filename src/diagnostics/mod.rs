@@ -1,6 +1,7 @@
 //! Impact diagnostics from one particle snapshot or a time series of them (physics.md §10):
 //! which material escapes, β by two methods, ejected and displaced mass, the ejecta-cone opening
-//! angle per speed band, the post-impact shape, plateau and crater-growth-stop detection.
+//! angle per speed band, the post-impact shape, where the ejecta were launched, plateau and
+//! crater-growth-stop detection.
 //!
 //! Everything works on plain slices (positions in m, velocities in m/s, masses in kg), so the
 //! same code serves our own runs and snapshots written by other SPH codes
@@ -10,6 +11,7 @@ pub mod beta;
 pub mod cone;
 pub mod ejecta;
 pub mod evaluate;
+pub mod launch;
 pub mod shape;
 pub mod snapshot;
 pub mod timeseries;
@@ -78,7 +80,7 @@ pub(crate) fn check_value(
 }
 
 /// Dot product of two 3-vectors.
-pub(crate) fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+pub fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
