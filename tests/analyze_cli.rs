@@ -77,6 +77,16 @@ fn snapshot() -> (String, f64) {
     (s, 1.0 + p2 / (10.0 * 1000.0 * p_inf[2].abs()))
 }
 
+/// `ejecta analyze snap.csv` for the impact of `snapshot()`: 10 kg at 1 km/s.
+const ANALYZE_SNAP: [&str; 6] = [
+    "analyze",
+    "snap.csv",
+    "--impactor-mass-kg",
+    "10",
+    "--impact-speed-m-s",
+    "1000",
+];
+
 fn field(t: &toml::Table, section: &str, key: &str) -> f64 {
     t[section][key].as_float().unwrap()
 }
@@ -86,16 +96,7 @@ fn analyze_prints_beta_cone_and_masses() {
     let dir = tempfile::tempdir().unwrap();
     let (text, beta) = snapshot();
     fs::write(dir.path().join("snap.csv"), text).unwrap();
-    let args = [
-        "analyze",
-        "snap.csv",
-        "--impactor-mass-kg",
-        "10",
-        "--impact-speed-m-s",
-        "1000",
-        "--bands",
-        "1:3,3:10",
-    ];
+    let args = [&ANALYZE_SNAP[..], &["--bands", "1:3,3:10"]].concat();
     let out = ok(&ejecta(dir.path(), &args));
     let t: toml::Table = toml::from_str(&out).unwrap();
     let (a, b) = (field(&t, "beta", "beta_a"), field(&t, "beta", "beta_b"));
@@ -191,16 +192,7 @@ fn launch_distances_from_the_initial_snapshot() {
     }
     assert_eq!(ejecta_row, 2000);
     fs::write(dir.path().join("initial.csv"), initial).unwrap();
-    let args = [
-        "analyze",
-        "snap.csv",
-        "--impactor-mass-kg",
-        "10",
-        "--impact-speed-m-s",
-        "1000",
-        "--initial",
-        "initial.csv",
-    ];
+    let args = [&ANALYZE_SNAP[..], &["--initial", "initial.csv"]].concat();
     let t: toml::Table = toml::from_str(&ok(&ejecta(dir.path(), &args))).unwrap();
     let o = &t["ejecta_origin"];
     let point: Vec<f64> = o["impact_point_m"]
@@ -229,6 +221,6 @@ fn launch_distances_from_the_initial_snapshot() {
     let e = fails(&ejecta(dir.path(), &bad));
     assert!(e.contains("impact-point"), "{e}");
     // Without --initial there is no origin table.
-    let t: toml::Table = toml::from_str(&ok(&ejecta(dir.path(), &args[..6]))).unwrap();
+    let t: toml::Table = toml::from_str(&ok(&ejecta(dir.path(), &ANALYZE_SNAP))).unwrap();
     assert!(!t.contains_key("ejecta_origin"));
 }

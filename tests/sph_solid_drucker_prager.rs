@@ -5,11 +5,11 @@
 //! load with Young's modulus, yield at the closed form σ_y = √3·Y0/(1 − f/√3), and no particle
 //! may sit above the yield surface after the return on any step.
 
-use ejecta::sph::derivatives::{DensityMode, RhsConfig};
+mod common;
+
 use ejecta::sph::eos::{Eos, Murnaghan};
-use ejecta::sph::integrator::{Simulation, SolverConfig, TimeStepConfig, h_factor_for_neighbours};
+use ejecta::sph::integrator::{Simulation, h_factor_for_neighbours};
 use ejecta::sph::interactions::ViscosityParams;
-use ejecta::sph::kernel::{Kernel, KernelKind};
 use ejecta::sph::material_table::{SolidMaterial, SphMaterial};
 use ejecta::sph::particles::Particles;
 use ejecta::sph::strength::{DruckerPrager, StrengthModel, YieldConvention};
@@ -75,18 +75,7 @@ fn unconfined_compression_yields_at_the_closed_form_and_never_above_the_surface(
         }),
         viscosity: ViscosityParams::default(),
     }];
-    let config = SolverConfig {
-        rhs: RhsConfig {
-            kernel: Kernel::new(KernelKind::CubicSpline, 3),
-            density_mode: DensityMode::Continuity,
-            max_neighbours: 512,
-        },
-        time_step: TimeStepConfig::default(),
-        h_factor: eta,
-        h_min_m: 0.1 * eta * dx,
-        h_max_m: 10.0 * eta * dx,
-        neighbour_skin: ejecta::sph::integrator::DEFAULT_NEIGHBOUR_SKIN,
-    };
+    let config = common::element_test_config(3, eta, dx, 512);
     let mut sim = Simulation::with_solids(p, materials, solids, config).unwrap();
     sim.fixed_velocity = vec![true; n];
 

@@ -4,12 +4,12 @@
 //! be on the surface of the weakened cohesion, Y = Y0·w(η) + f·P, where w is the stated curve
 //! (written out here, not taken from the library), and α must come from the distension field.
 
+mod common;
+
 use ejecta::sph::artificial_stress::ArtificialStress;
-use ejecta::sph::derivatives::{DensityMode, RhsConfig};
 use ejecta::sph::eos::{Eos, Murnaghan};
-use ejecta::sph::integrator::{Simulation, SolverConfig, TimeStepConfig, h_factor_for_neighbours};
+use ejecta::sph::integrator::{Simulation, h_factor_for_neighbours};
 use ejecta::sph::interactions::ViscosityParams;
-use ejecta::sph::kernel::{Kernel, KernelKind};
 use ejecta::sph::material_table::{SolidMaterial, SphMaterial, Weakening};
 use ejecta::sph::particles::{DISTENSION_FIELD, Particles};
 use ejecta::sph::porosity::{CrushCurve, PAlpha};
@@ -72,18 +72,7 @@ fn returned(weakening: Option<Weakening>, etas: &[f64]) -> Vec<(f64, f64)> {
         crush_curve: CrushCurve::Quadratic,
         porous_sound_speed_ms: 100.0,
     })];
-    let config = SolverConfig {
-        rhs: RhsConfig {
-            kernel: Kernel::new(KernelKind::CubicSpline, 3),
-            density_mode: DensityMode::Continuity,
-            max_neighbours: 512,
-        },
-        time_step: TimeStepConfig::default(),
-        h_factor,
-        h_min_m: 0.1 * h_factor * dx,
-        h_max_m: 10.0 * h_factor * dx,
-        neighbour_skin: ejecta::sph::integrator::DEFAULT_NEIGHBOUR_SKIN,
-    };
+    let config = common::element_test_config(3, h_factor, dx, 512);
     let mut sim = Simulation::with_models(
         p,
         materials,

@@ -205,3 +205,27 @@ pub fn png_size(path: &Path) -> (u32, u32) {
     let be = |o: usize| u32::from_be_bytes([b[o], b[o + 1], b[o + 2], b[o + 3]]);
     (be(16), be(20))
 }
+
+/// Solver settings of the solid-physics element tests: cubic spline, continuity density, default
+/// time-step control, smoothing lengths between 0.1 and 10 times `h_factor · spacing_m`.
+pub fn element_test_config(
+    dimension: usize,
+    h_factor: f64,
+    spacing_m: f64,
+    max_neighbours: usize,
+) -> ejecta::sph::integrator::SolverConfig {
+    use ejecta::sph::derivatives::{DensityMode, RhsConfig};
+    use ejecta::sph::kernel::{Kernel, KernelKind};
+    ejecta::sph::integrator::SolverConfig {
+        rhs: RhsConfig {
+            kernel: Kernel::new(KernelKind::CubicSpline, dimension),
+            density_mode: DensityMode::Continuity,
+            max_neighbours,
+        },
+        time_step: ejecta::sph::integrator::TimeStepConfig::default(),
+        h_factor,
+        h_min_m: 0.1 * h_factor * spacing_m,
+        h_max_m: 10.0 * h_factor * spacing_m,
+        neighbour_skin: ejecta::sph::integrator::DEFAULT_NEIGHBOUR_SKIN,
+    }
+}
