@@ -26,4 +26,9 @@ fn main() {
     println!("cargo:rustc-env=EJECTA_GIT_COMMIT={tag}");
     println!("cargo:rerun-if-changed=.git/HEAD");
     println!("cargo:rerun-if-changed=.git/index");
+    // An edit to a tracked source changes neither file above, yet makes the tree dirty: without
+    // these the tag of a binary built from edited sources would name the clean commit.
+    for dir in ["src", "surrogates", "inference", "Cargo.toml", "Cargo.lock"] {
+        println!("cargo:rerun-if-changed={dir}");
+    }
 }
