@@ -80,7 +80,7 @@ pub(crate) fn check_value(
 }
 
 /// Dot product of two 3-vectors.
-pub fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+pub(crate) fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 

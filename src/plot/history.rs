@@ -437,7 +437,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("diagnostics.csv");
         let header = "time_s,beta_a,beta_b,ejecta_mass_kg\n";
-        // Row 3 goes back in time, before both the t <= 0 and the --from-s cuts.
+        // Row 3 goes back in time; with --from-s 25 it is also one of the rows not kept.
         std::fs::write(
             &path,
             format!("{header}0,1,1,0\n20,2,2,1\n10,2,2,1\n30,2,2,1\n"),
