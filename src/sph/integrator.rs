@@ -23,7 +23,7 @@ use super::gravity::{GRAVITY_FIELDS, GRAVITY_TIME_FIELD, GravityModel};
 use super::material_table::{SolidMaterial, SphMaterial};
 use super::neighbour_cache::SharedNeighbourCache;
 use super::neighbours::NeighbourError;
-use super::particles::{DISTENSION_FIELD, Particles};
+use super::particles::{DISTENSION_FIELD, Particles, field_in};
 use super::porosity::PAlpha;
 use super::strength::tensor::Tensor3;
 
@@ -1082,20 +1082,17 @@ impl Simulation {
             return;
         }
         let mut s = p.deviatoric_stress();
-        let damage: Vec<f64> = match self.fracture {
-            Some(_) => p
-                .field(DAMAGE_FIELD)
-                .map(<[f64]>::to_vec)
-                .unwrap_or_default(),
-            None => Vec::new(),
-        };
         let solids = &self.solids;
-        // α enters only the low-density weakening; empty when no material has one.
-        let weakened = solids.iter().flatten().any(|s| s.weakening.is_some());
-        let distension: Vec<f64> = match p.field(DISTENSION_FIELD) {
-            Some(a) if weakened => a.to_vec(),
-            _ => Vec::new(),
+        // Borrowed beside the pressure column written below, not copied. D is read only with
+        // fracture, α only with low-density weakening; an empty column means the material's value.
+        let column = |on: bool, name: &str| {
+            on.then(|| field_in(&p.model_fields, name))
+                .flatten()
+                .unwrap_or(&[])
         };
+        let damage = column(self.fracture.is_some(), DAMAGE_FIELD);
+        let weakened = solids.iter().flatten().any(|s| s.weakening.is_some());
+        let distension = column(weakened, DISTENSION_FIELD);
         (&mut p.pressure_pa[..], &mut s[..])
             .into_par_iter()
             .enumerate()

@@ -128,10 +128,7 @@ impl Particles {
 
     /// The values of model field `name`, if registered.
     pub fn field(&self, name: &str) -> Option<&[f64]> {
-        self.model_fields
-            .iter()
-            .find(|f| f.name == name)
-            .map(|f| f.values.as_slice())
+        field_in(&self.model_fields, name)
     }
 
     /// Registers (zero-filled) or returns model field `name`, sized to `len` entries.
@@ -199,6 +196,15 @@ impl Particles {
         let n = self.len();
         self.field_mut_or_insert(name, n)
     }
+}
+
+/// The values of field `name` among `fields`: [`Particles::field`] for a caller that holds
+/// another column of the same particles mutably.
+pub fn field_in<'a>(fields: &'a [ModelField], name: &str) -> Option<&'a [f64]> {
+    fields
+        .iter()
+        .find(|f| f.name == name)
+        .map(|f| f.values.as_slice())
 }
 
 #[cfg(test)]
