@@ -911,10 +911,12 @@ density_kgm3 = 2860.0
 internal_energy_jkg = 0.0
 "#;
         let path = Path::new("solid.toml");
-        let setup = Scenario::from_toml(text, path)
-            .unwrap()
-            .build(path, Path::new("."))
-            .unwrap();
+        let build = |t: &str| {
+            Scenario::from_toml(t, path)
+                .unwrap()
+                .build(path, Path::new("."))
+        };
+        let setup = build(text).unwrap();
         // Name order: al, gas, rock.
         let names: Vec<&str> = setup.materials.iter().map(|m| m.name.as_str()).collect();
         assert_eq!(names, ["al", "gas", "rock"]);
@@ -934,11 +936,7 @@ internal_energy_jkg = 0.0
             "[materials.rock]",
             "[sph]\nartificial_stress = { enabled = true, epsilon = 0.2 }\n\n[materials.rock]",
         );
-        let a = Scenario::from_toml(&art, path)
-            .unwrap()
-            .build(path, Path::new("."))
-            .unwrap()
-            .artificial_stress;
+        let a = build(&art).unwrap().artificial_stress;
         assert!(a.enabled && a.epsilon == 0.2 && a.exponent == 4.0, "{a:?}");
         let e = Scenario::from_toml(&art.replace("0.2", "-1.0"), path)
             .unwrap_err()
@@ -952,10 +950,7 @@ internal_energy_jkg = 0.0
             "library = \"aluminium-projectile\"",
             "library = \"regolith-matrix\"",
         );
-        let setup = Scenario::from_toml(&porous, path)
-            .unwrap()
-            .build(path, Path::new("."))
-            .unwrap();
+        let setup = build(&porous).unwrap();
         let pa = setup.porosity[0].expect("regolith porosity");
         assert!((pa.alpha0 - 1.0 / 0.6).abs() < 1e-12);
         // A built-in with fracture carries its Weibull flaws into the strength table.
@@ -963,10 +958,7 @@ internal_energy_jkg = 0.0
             "library = \"aluminium-projectile\"",
             "library = \"boulder-rock\"",
         );
-        let setup = Scenario::from_toml(&brittle, path)
-            .unwrap()
-            .build(path, Path::new("."))
-            .unwrap();
+        let setup = build(&brittle).unwrap();
         let w = setup.solids[0].as_ref().unwrap().fracture.expect("flaws");
         assert_eq!((w.m, w.seed), (16.0, 0));
         // Fracture without a strength model would be inert: refused, naming the key.
@@ -984,10 +976,7 @@ internal_energy_jkg = 0.0
             "yield_limit_pa = 1e9 } }",
             "yield_limit_pa = 1e9 }, low_density_weakening = { factor_at_limit = 0.4 } }",
         );
-        let setup = Scenario::from_toml(&weak, path)
-            .unwrap()
-            .build(path, Path::new("."))
-            .unwrap();
+        let setup = build(&weak).unwrap();
         let w = setup.solids[2]
             .as_ref()
             .unwrap()
@@ -1000,11 +989,7 @@ internal_energy_jkg = 0.0
             "library = \"ideal-gas\"\nsolid = { shear_modulus_pa = 0.0, strength = { type = \"von-mises\", \
              yield_strength_pa = 1.0 }, low_density_weakening = {} }",
         );
-        let e = Scenario::from_toml(&gas, path)
-            .unwrap()
-            .build(path, Path::new("."))
-            .unwrap_err()
-            .to_string();
+        let e = build(&gas).unwrap_err().to_string();
         assert!(
             e.contains("materials.gas.solid.low_density_weakening") && e.contains("ideal gas"),
             "{e}"
