@@ -25,6 +25,7 @@ interval_s = 0.02
 log_every_steps = 5
 checkpoint_every_steps = 10
 checkpoints_kept = 100
+viscous_heating = true
 
 [materials.gas]
 library = "ideal-gas-monatomic"
@@ -85,6 +86,18 @@ fn resumed_run_equals_uninterrupted_run_bit_for_bit() {
     };
     assert!(!after(&log_a).is_empty());
     assert_eq!(after(&log_a), after(&log_b));
+    // The energy budget (docs/sph.md): the viscous heating in the log's last column grows
+    // from 0 and stays below the blast's 1 J, and each snapshot carries the per-particle field.
+    let heat: Vec<f64> = log_a
+        .lines()
+        .skip(1)
+        .map(|l| l.rsplit(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(heat[0], 0.0);
+    assert!(heat.windows(2).all(|w| w[1] >= w[0]), "{heat:?}");
+    let last = *heat.last().unwrap();
+    assert!(last > 1e-3 && last < 1.0, "viscous heating {last} J");
+    assert!(std::str::from_utf8(&a).unwrap().contains("viscous_heating"));
     // And the final checkpoints (the complete state) match byte for byte.
     let last_a = std::fs::read(&checkpoint::list(&full.join("checkpoints")).unwrap()[0]).unwrap();
     let last_b =

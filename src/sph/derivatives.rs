@@ -10,7 +10,7 @@ use rayon::prelude::*;
 use super::artificial_stress::{self, ArtificialStress};
 use super::interactions::{
     balsara_factor, continuity, dot, energy, kernel_gradient, momentum, mu, stress_energy,
-    stress_momentum, traction, viscosity_pi,
+    stress_momentum, traction, viscosity_pi, viscous_heating,
 };
 use super::kernel::Kernel;
 use super::lanes::{F64x4, Real, lane_max_or_zero, lane_sum};
@@ -71,6 +71,9 @@ pub struct Derivatives {
     pub density_rate: Vec<f64>,
     /// du/dt, J/kg/s.
     pub energy_rate: Vec<f64>,
+    /// The artificial viscosity's part of du/dt (J/kg/s, ≥ 0), already in `energy_rate`:
+    /// what the energy-budget field [`crate::sph::particles::VISCOUS_HEATING_FIELD`] integrates.
+    pub viscous_heating_rate: Vec<f64>,
     /// max_j |μ_ij| over the neighbours (signal-speed term of the CFL condition), m/s.
     pub max_mu_ms: Vec<f64>,
     /// Density used in the evaluation (the summation result in summation mode).
@@ -330,6 +333,7 @@ pub fn evaluate_with_neighbours(
     let mut acceleration = vec![[0.0; 3]; n];
     let mut density_rate = vec![0.0; n];
     let mut energy_rate = vec![0.0; n];
+    let mut viscous_heating_rate = vec![0.0; n];
     let mut max_mu = vec![0.0; n];
     let dim = k.dimension();
     let pairs = PairLoop {
@@ -350,17 +354,19 @@ pub fn evaluate_with_neighbours(
                 &mut acceleration[..],
                 &mut density_rate[..],
                 &mut energy_rate[..],
+                &mut viscous_heating_rate[..],
                 &mut max_mu[..],
                 &mut stress_rate[..],
             )
                 .into_par_iter()
                 .enumerate()
-                .for_each(|(i, (acc, drho, du, mmax, sdot))| {
+                .for_each(|(i, (acc, drho, du, dq, mmax, sdot))| {
                     let r = pairs.sums::<true>(i);
                     *acc = r.acceleration;
                     *drho = r.density_rate;
                     *mmax = r.max_mu;
                     *du = r.energy_rate;
+                    *dq = r.viscous_heating_rate;
                     if let Some(solid) = &sv.solids[state.material[i] as usize] {
                         let grad_v = corrected_velocity_gradient(&r.grad_raw, &r.m_corr, dim);
                         *sdot = deviatoric_stress_rate(&s_ret[i], &grad_v, solid.shear_modulus_pa);
@@ -386,15 +392,17 @@ pub fn evaluate_with_neighbours(
                 &mut acceleration[..],
                 &mut density_rate[..],
                 &mut energy_rate[..],
+                &mut viscous_heating_rate[..],
                 &mut max_mu[..],
             )
                 .into_par_iter()
                 .enumerate()
-                .for_each(|(i, (acc, drho, du, mmax))| {
+                .for_each(|(i, (acc, drho, du, dq, mmax))| {
                     let r = pairs.sums::<false>(i);
                     *acc = r.acceleration;
                     *drho = r.density_rate;
                     *du = r.energy_rate;
+                    *dq = r.viscous_heating_rate;
                     *mmax = r.max_mu;
                 });
         }
@@ -404,6 +412,7 @@ pub fn evaluate_with_neighbours(
         acceleration_ms2: acceleration,
         density_rate,
         energy_rate,
+        viscous_heating_rate,
         max_mu_ms: max_mu,
         density_kgm3: density,
         pressure_pa: pressure,
@@ -418,6 +427,7 @@ struct PairSums {
     acceleration: [f64; 3],
     density_rate: f64,
     energy_rate: f64,
+    viscous_heating_rate: f64,
     max_mu: f64,
     /// Σ_j (m_j/ρ_i)(v_j − v_i) ⊗ ∇_iW_ij (zero without strength).
     grad_raw: Tensor3,
@@ -463,7 +473,7 @@ impl PairLoop<'_> {
             [zero; 6]
         };
         let mut a = [zero; 3];
-        let (mut d, mut e, mut worst) = (zero, zero, zero);
+        let (mut d, mut e, mut q, mut worst) = (zero, zero, zero, zero);
         // Strength: Σ m_j (v_j − v_i) ⊗ ∇W and Σ m_j (x_j − x_i) ⊗ ∇W, divided by ρ_i below.
         let mut grad_raw = [[zero; 3]; 3];
         let mut m_corr = [zero; 6];
@@ -497,6 +507,7 @@ impl PairLoop<'_> {
             worst = worst.max(-mu_ij);
             let f = momentum(m_j, p_i + lanes!(p_over_rho2), pi_ij, gw);
             e += energy(m_j, p_i, pi_ij, vij, gw);
+            q += viscous_heating(m_j, pi_ij, vij, gw);
             d += continuity(lanes!(m_over_rho), vij, gw);
             if STRESS {
                 let s = js.map(|j| &self.s_over_rho2[j as usize]);
@@ -541,6 +552,7 @@ impl PairLoop<'_> {
                 0.0
             },
             energy_rate,
+            viscous_heating_rate: lane_sum(q),
             max_mu: lane_max_or_zero(worst),
             // The weight m_j/ρ_i of both sums.
             grad_raw: if STRESS {

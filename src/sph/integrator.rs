@@ -23,7 +23,7 @@ use super::gravity::{GRAVITY_FIELDS, GRAVITY_TIME_FIELD, GravityModel};
 use super::material_table::{SolidMaterial, SphMaterial};
 use super::neighbour_cache::SharedNeighbourCache;
 use super::neighbours::NeighbourError;
-use super::particles::{DISTENSION_FIELD, Particles, field_in};
+use super::particles::{DISTENSION_FIELD, Particles, VISCOUS_HEATING_FIELD, field_in};
 use super::porosity::PAlpha;
 use super::strength::tensor::Tensor3;
 
@@ -705,6 +705,7 @@ impl Simulation {
             acceleration_ms2: vec![[0.0; 3]; n],
             density_rate: vec![0.0; n],
             energy_rate: vec![0.0; n],
+            viscous_heating_rate: vec![0.0; n],
             max_mu_ms: vec![0.0; n],
             density_kgm3: view.density_kgm3.to_vec(),
             pressure_pa: vec![0.0; n],
@@ -720,6 +721,7 @@ impl Simulation {
             full.acceleration_ms2[i] = d.acceleration_ms2[k];
             full.density_rate[i] = d.density_rate[k];
             full.energy_rate[i] = d.energy_rate[k];
+            full.viscous_heating_rate[i] = d.viscous_heating_rate[k];
             full.max_mu_ms[i] = d.max_mu_ms[k];
             full.density_kgm3[i] = d.density_kgm3[k];
             full.pressure_pa[i] = d.pressure_pa[k];
@@ -1002,6 +1004,14 @@ impl Simulation {
             .zip(&f0.energy_rate)
             .zip(&f1.energy_rate)
             .for_each(|((u, d0), d1)| *u += half * (d0 + d1));
+        // The energy budget, where the run keeps one: the viscous part of the same update.
+        if p.field(VISCOUS_HEATING_FIELD).is_some() {
+            p.field_mut(VISCOUS_HEATING_FIELD)
+                .par_iter_mut()
+                .zip(&f0.viscous_heating_rate)
+                .zip(&f1.viscous_heating_rate)
+                .for_each(|((q, d0), d1)| *q += half * (d0 + d1));
+        }
         if continuity {
             p.density_kgm3
                 .par_iter_mut()
@@ -1184,7 +1194,14 @@ mod tests {
     use crate::sph::kernel::{Kernel, KernelKind};
     use rand::{RngExt, SeedableRng, rngs::StdRng};
 
-    fn gas_cube(side: usize, seed: u64, balsara: bool) -> Simulation {
+    /// A jittered cubic lattice of unit size: `side`³ particles of density 1, velocity from
+    /// `velocity(rng, x)` and u from `u(rng)`, alternating materials 0 and 1 along x.
+    fn lattice(
+        side: usize,
+        seed: u64,
+        mut velocity: impl FnMut(&mut StdRng, [f64; 3]) -> [f64; 3],
+        mut u: impl FnMut(&mut StdRng) -> f64,
+    ) -> Particles {
         let mut rng = StdRng::seed_from_u64(seed);
         let dx = 1.0 / side as f64;
         let eta = h_factor_for_neighbours(50.0, 3);
@@ -1196,16 +1213,41 @@ mod tests {
                     for c in &mut x {
                         *c += 0.2 * dx * rng.random_range(-1.0..1.0);
                     }
-                    let v = [
-                        rng.random_range(-1.0..1.0),
-                        rng.random_range(-1.0..1.0),
-                        rng.random_range(-1.0..1.0),
-                    ];
-                    let u = rng.random_range(0.5..2.0);
+                    let v = velocity(&mut rng, x);
+                    let u = u(&mut rng);
                     p.push(x, v, dx.powi(3), 1.0, u, eta * dx, (i % 2) as u16);
                 }
             }
         }
+        p
+    }
+
+    fn cube_config(side: usize) -> SolverConfig {
+        let dx = 1.0 / side as f64;
+        let eta = h_factor_for_neighbours(50.0, 3);
+        SolverConfig {
+            rhs: RhsConfig {
+                kernel: Kernel::new(KernelKind::WendlandC2, 3),
+                density_mode: DensityMode::Continuity,
+                max_neighbours: 512,
+            },
+            time_step: TimeStepConfig::default(),
+            h_factor: eta,
+            h_min_m: 0.1 * eta * dx,
+            h_max_m: 10.0 * eta * dx,
+            neighbour_skin: DEFAULT_NEIGHBOUR_SKIN,
+        }
+    }
+
+    fn gas_cube(side: usize, seed: u64, balsara: bool) -> Simulation {
+        let random_v = |rng: &mut StdRng, _| {
+            [
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            ]
+        };
+        let p = lattice(side, seed, random_v, |rng| rng.random_range(0.5..2.0));
         let mats = (0..2)
             .map(|k| SphMaterial {
                 name: format!("gas{k}"),
@@ -1219,19 +1261,89 @@ mod tests {
                 },
             })
             .collect();
-        let config = SolverConfig {
-            rhs: RhsConfig {
-                kernel: Kernel::new(KernelKind::WendlandC2, 3),
-                density_mode: DensityMode::Continuity,
-                max_neighbours: 512,
-            },
-            time_step: TimeStepConfig::default(),
-            h_factor: eta,
-            h_min_m: 0.1 * eta * dx,
-            h_max_m: 10.0 * eta * dx,
-            neighbour_skin: DEFAULT_NEIGHBOUR_SKIN,
-        };
-        Simulation::new(p, mats, config).unwrap()
+        Simulation::new(p, mats, cube_config(side)).unwrap()
+    }
+
+    /// A cold pressureless cube (P = K(ρ/ρ0 − 1) with K = 10⁻³⁰⁰ Pa) in which only the
+    /// artificial viscosity does work, with the energy-budget field switched on.
+    fn dust_cube(velocity: impl FnMut(&mut StdRng, [f64; 3]) -> [f64; 3]) -> Simulation {
+        let p = lattice(8, 3, velocity, |_| 0.0);
+        let mats = (0..2)
+            .map(|k| SphMaterial {
+                name: format!("dust{k}"),
+                eos: Eos::Murnaghan(crate::sph::eos::Murnaghan {
+                    rho0_kgm3: 1.0,
+                    k0_pa: 1e-300,
+                    n: 1.0,
+                    rho_limit: 0.0,
+                }),
+                viscosity: ViscosityParams {
+                    alpha: 1.0,
+                    beta: 2.0 + k as f64,
+                    balsara: false,
+                },
+            })
+            .collect();
+        let mut sim = Simulation::new(p, mats, cube_config(8)).unwrap();
+        sim.particles.field_mut(VISCOUS_HEATING_FIELD);
+        sim
+    }
+
+    /// Without pressure, u changes only by the viscous heating, so the budget field must carry
+    /// all of it, and the kinetic energy lost is the heat to the integrator's accuracy.
+    #[test]
+    fn viscous_heating_is_the_whole_heating_of_a_pressureless_flow() {
+        let mut sim = dust_cube(|rng, _| {
+            [
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            ]
+        });
+        let c0 = Conserved::of(&sim.particles);
+        for _ in 0..30 {
+            sim.advance(f64::INFINITY).unwrap();
+        }
+        let c1 = Conserved::of(&sim.particles);
+        let p = &sim.particles;
+        let q = p.field(VISCOUS_HEATING_FIELD).unwrap();
+        assert!(q.iter().all(|&q| q >= 0.0), "heating is never negative");
+        let heat: f64 = q.iter().zip(&p.mass_kg).map(|(q, m)| q * m).sum();
+        let du: f64 = p
+            .internal_energy_jkg
+            .iter()
+            .zip(&p.mass_kg)
+            .map(|(u, m)| u * m)
+            .sum();
+        assert!(heat > 0.01 * c0.kinetic_energy_j, "heat {heat:e}");
+        assert!(
+            (heat - du).abs() <= 1e-12 * du,
+            "Σmq {heat:e} against Σm Δu {du:e}"
+        );
+        let lost = c0.kinetic_energy_j - c1.kinetic_energy_j;
+        // The rest is the integrator's energy error on a random velocity field at CFL 0.3
+        // (measured 2.0e-3 of the heat, which is 31 % of the initial kinetic energy).
+        assert!(
+            (lost - heat).abs() <= 5e-3 * heat,
+            "ΔKE {lost:e} against heat {heat:e}"
+        );
+    }
+
+    /// In a homologous expansion (v = x − x̄) no pair approaches, so nothing is heated.
+    #[test]
+    fn an_expanding_flow_is_not_heated() {
+        let mut sim = dust_cube(|_, x| x.map(|c| c - 0.5));
+        for _ in 0..10 {
+            sim.advance(f64::INFINITY).unwrap();
+        }
+        let q = sim.particles.field(VISCOUS_HEATING_FIELD).unwrap();
+        assert!(q.iter().all(|&q| q == 0.0));
+        assert!(
+            sim.particles
+                .internal_energy_jkg
+                .iter()
+                .all(|&u| u.abs() < 1e-290)
+        );
     }
 
     /// The skin of the reused neighbour lists changes how often they are searched, never the

@@ -111,6 +111,14 @@ pub fn energy<T: Real>(m_j: T, p_i_over_rho2: T, pi_ij: T, v_ij: [T; 3], grad_w:
     m_j * (p_i_over_rho2 + T::splat(0.5) * pi_ij) * dot(v_ij, grad_w)
 }
 
+/// The artificial viscosity's part of [`energy`], ½ m_j Π_ij v_ij·∇_iW_ij (W/kg, ≥ 0: Π_ij > 0
+/// only for approaching pairs, where v_ij·∇_iW_ij > 0). Summed over i with weight m_i it is the
+/// kinetic power the viscous force turns into heat.
+#[inline]
+pub fn viscous_heating<T: Real>(m_j: T, pi_ij: T, v_ij: [T; 3], grad_w: [T; 3]) -> T {
+    T::splat(0.5) * m_j * pi_ij * dot(v_ij, grad_w)
+}
+
 /// Traction t = (S/ρ²)·∇_iW_ij of one particle's deviatoric stress over its density squared
 /// (`s_over_rho2`, Pa·m⁶/kg², symmetric, as [xx, yy, zz, xy, xz, yz]) on the pair's kernel
 /// gradient. It is odd in ∇W bit for bit (every product and sum changes sign exactly), which the
@@ -204,6 +212,27 @@ mod tests {
         let ej = energy(mi, prj, pi, vji, gneg);
         let total = mi * dot(vi, ai) + mj * dot(vj, aj) + mi * ei + mj * ej;
         assert!(total.abs() < 1e-15, "{total}");
+    }
+
+    #[test]
+    fn viscous_heating_is_the_viscous_part_of_the_pair_energy() {
+        // An approaching pair: the heating of both is the kinetic power the viscous force
+        // removes, and it is the whole energy term when the pressures are zero.
+        let (mi, mj) = (0.9, 1.7);
+        let (vi, vj) = ([0.3, 0.1, -0.2], [-0.5, 0.4, 0.1]);
+        let g = [0.2, -0.4, 0.7];
+        let gneg = [-0.2, 0.4, -0.7];
+        let vij = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
+        let vji = [-vij[0], -vij[1], -vij[2]];
+        let pi = 0.25;
+        let hi = viscous_heating(mj, pi, vij, g);
+        let hj = viscous_heating(mi, pi, vji, gneg);
+        assert_eq!(hi, energy(mj, 0.0, pi, vij, g));
+        let (ai, aj) = (momentum(mj, 0.0, pi, g), momentum(mi, 0.0, pi, gneg));
+        let lost = -(mi * dot(vi, ai) + mj * dot(vj, aj));
+        assert!(((mi * hi + mj * hj) - lost).abs() < 1e-15, "{lost}");
+        // By hand: ½ m_j Π v_ij·∇W with v_ij·∇W = 0.16 + 0.12 − 0.21.
+        assert!((hi - 0.5 * 1.7 * 0.25 * 0.07).abs() < 1e-15, "{hi}");
     }
 
     #[test]

@@ -26,6 +26,12 @@ pub const DISTENSION_FIELD: &str = "distension";
 /// far from the body), which then moves as a point mass in the body's field; 0 otherwise.
 pub const REMOVED_FIELD: &str = "removed";
 
+/// Model-field name of the energy budget's viscous heating (J/kg): the internal energy the
+/// artificial viscosity has deposited in a particle since the field was added (at t = 0 by
+/// `[output] viscous_heating = true`), integrated with the same step as u. Σ m·q is the kinetic
+/// energy the viscosity has turned into heat.
+pub const VISCOUS_HEATING_FIELD: &str = "viscous_heating";
+
 /// (row, column) of each [`STRESS_FIELDS`] entry.
 const STRESS_COMPONENTS: [(usize, usize); 6] = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)];
 

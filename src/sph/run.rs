@@ -17,7 +17,7 @@ use super::conservation::Conserved;
 use super::integrator::{Limiter, Simulation, SolverError, TimeStepLimit};
 use super::io::{checkpoint, material_names, push_number, write_atomic, write_snapshot};
 use super::material_table::SphMaterial;
-use super::particles::Particles;
+use super::particles::{Particles, VISCOUS_HEATING_FIELD};
 use super::relaxation::RelaxationReport;
 use super::scenario::TargetSummary;
 use super::scenario::{Scenario, ScenarioError, SnapshotFormat};
@@ -124,7 +124,7 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
 /// Header of `log.csv`.
 pub const LOG_HEADER: &str = "step,time,dt,kinetic_energy,internal_energy,total_energy,\
 momentum_x,momentum_y,momentum_z,angular_momentum_x,angular_momentum_y,angular_momentum_z,\
-mass,dt_limiter,dt_particle";
+mass,dt_limiter,dt_particle,viscous_heating";
 
 fn log_row(sim: &Simulation, last: Option<&TimeStepLimit>) -> String {
     let c = sim.conserved();
@@ -150,7 +150,16 @@ fn log_row(sim: &Simulation, last: Option<&TimeStepLimit>) -> String {
         s.push(',');
         push_number(&mut s, v);
     }
-    let _ = writeln!(s, ",{lim},{part}");
+    let _ = write!(s, ",{lim},{part},");
+    if let Some(q) = sim.particles.field(VISCOUS_HEATING_FIELD) {
+        let heat: f64 = q
+            .iter()
+            .zip(&sim.particles.mass_kg)
+            .map(|(q, m)| q * m)
+            .sum();
+        push_number(&mut s, heat);
+    }
+    s.push('\n');
     s
 }
 
@@ -365,6 +374,10 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
                     return Err(e.into());
                 }
             };
+            // The budget starts at t = 0, after the relaxation.
+            if scenario.output.viscous_heating {
+                sim.particles.field_mut(VISCOUS_HEATING_FIELD);
+            }
             write_atomic(&out.log, format!("{LOG_HEADER}\n").as_bytes())
                 .map_err(io_err(&out.log))?;
             out.append_log(&log_row(&sim, None))?;

@@ -18,8 +18,8 @@ use crate::sph::particles::{ModelField, Particles};
 /// File magic.
 pub const MAGIC: &[u8; 8] = b"EJCKPT\0\0";
 /// Current format version; readers reject any other. Version 2 added the stress rate,
-/// version 3 the initial conservation diagnostics.
-pub const VERSION: u32 = 3;
+/// version 3 the initial conservation diagnostics, version 4 the viscous heating rate.
+pub const VERSION: u32 = 4;
 
 /// Everything a run needs to continue.
 #[derive(Clone, Debug, PartialEq)]
@@ -165,6 +165,7 @@ pub fn encode(c: &Checkpoint) -> Vec<u8> {
     w.vec3s(&d.acceleration_ms2);
     w.f64s(&d.density_rate);
     w.f64s(&d.energy_rate);
+    w.f64s(&d.viscous_heating_rate);
     w.f64s(&d.max_mu_ms);
     w.f64s(&d.density_kgm3);
     w.f64s(&d.pressure_pa);
@@ -254,6 +255,7 @@ pub fn decode(bytes: &[u8]) -> Result<Checkpoint, CheckpointError> {
         acceleration_ms2: r.vec3s(n)?,
         density_rate: r.f64s(n)?,
         energy_rate: r.f64s(n)?,
+        viscous_heating_rate: r.f64s(n)?,
         max_mu_ms: r.f64s(n)?,
         density_kgm3: r.f64s(n)?,
         pressure_pa: r.f64s(n)?,
@@ -403,6 +405,7 @@ mod tests {
                 acceleration_ms2: vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]],
                 density_rate: vec![0.1, 0.2],
                 energy_rate: vec![-0.1, f64::MIN_POSITIVE],
+                viscous_heating_rate: vec![0.0, 2.5e-3],
                 max_mu_ms: vec![0.0, 3.0],
                 density_kgm3: vec![1.5, 1.5],
                 pressure_pa: vec![1.0, 1.0],

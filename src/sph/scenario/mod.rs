@@ -198,6 +198,11 @@ pub struct OutputSection {
     /// Write a snapshot at every k-th output time only (the first and the last always); the
     /// impact diagnostics and the log still see every output time. Default 1.
     pub snapshot_every_outputs: u64,
+    /// Keep the energy budget of the artificial viscosity: the per-particle field
+    /// [`crate::sph::particles::VISCOUS_HEATING_FIELD`] from t = 0 and its mass-weighted sum
+    /// in `log.csv`. Off by default.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub viscous_heating: bool,
 }
 
 impl Default for OutputSection {
@@ -210,6 +215,7 @@ impl Default for OutputSection {
             checkpoint_every_minutes: None,
             checkpoints_kept: 2,
             snapshot_every_outputs: 1,
+            viscous_heating: false,
         }
     }
 }
