@@ -360,3 +360,64 @@ fn history_command_rejects_bad_input() {
     let err = fails(&ejecta(tmp.path(), &["plot", "history", s(&bare)]));
     assert!(err.contains("diagnostics.csv not found"), "{err}");
 }
+
+/// A run folder with only a `log.csv`: E0 = 100 J, KE falling and the viscous heating rising.
+fn energy_run(root: &Path, name: &str, heating: bool) -> PathBuf {
+    let dir = root.join(name);
+    fs::create_dir_all(&dir).unwrap();
+    let mut s = String::from(ejecta::sph::run::LOG_HEADER);
+    s.push('\n');
+    for (step, t, ke, u, q) in [
+        (0, 0.0, 100.0, 0.0, 0.0),
+        (10, 0.01, 40.0, 60.0, 55.0),
+        (20, 1.0, 1.0, 99.0, 97.0),
+    ] {
+        let q = if heating {
+            q.to_string()
+        } else {
+            String::new()
+        };
+        writeln!(
+            s,
+            "{step},{t},1e-3,{ke},{u},100,0,0,0,0,0,0,5,Courant,2,{q}"
+        )
+        .unwrap();
+    }
+    fs::write(dir.join("log.csv"), s).unwrap();
+    dir
+}
+
+#[test]
+fn energy_command_tabulates_the_budget_and_draws_the_figure() {
+    let tmp = tempfile::tempdir().unwrap();
+    let a = energy_run(tmp.path(), "budget", true);
+    let out = common::ok(&ejecta(tmp.path(), &["plot", "energy", s(&a)]));
+    let rows: Vec<Vec<&str>> = out.lines().map(|l| l.split('\t').collect()).collect();
+    // At t = 1 s: KE 1 %, Q 97 %, and U − U0 − Q = 2 % of E0 = 100 J.
+    assert_eq!(
+        rows[1],
+        [
+            "budget",
+            "1",
+            "1.000000e2",
+            "1.0000e-2",
+            "9.7000e-1",
+            "2.0000e-2"
+        ],
+        "{out}"
+    );
+    assert_eq!(png_size(&a.join("energy.png")), (1800, 560));
+    // A run that kept no budget is told how to keep one; a missing log is named.
+    let b = energy_run(tmp.path(), "plain", false);
+    let err = fails(&ejecta(tmp.path(), &["plot", "energy", s(&a), s(&b)]));
+    assert!(err.contains("viscous_heating = true"), "{err}");
+    let empty = tmp.path().join("empty");
+    fs::create_dir_all(&empty).unwrap();
+    let err = fails(&ejecta(tmp.path(), &["plot", "energy", s(&empty)]));
+    assert!(err.contains("log.csv not found"), "{err}");
+    let err = fails(&ejecta(
+        tmp.path(),
+        &["plot", "energy", s(&a), "--label", "x", "--label", "y"],
+    ));
+    assert!(err.contains("2 --label for 1 runs"), "{err}");
+}

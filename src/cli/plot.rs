@@ -8,6 +8,7 @@ use inference::plot::corner::{CornerOptions, Series, corner_plot};
 
 use crate::invert::obsfile::ObsFile;
 use crate::plot::cone::{ConeSeries, NAMED_QUANTITIES, cone_figure, observed_cones};
+use crate::plot::energy::{Budget, energy_figure};
 use crate::plot::history::{Difference, History, differences, history_figure};
 use crate::plot::runs::{
     ChengBand, LogAxes, RunTable, RunsColumns, RunsFigure, describe_skipped, runs_figure,
@@ -40,6 +41,10 @@ pub enum Figure {
     /// run's differences from the first at common output times against a tolerance band (for
     /// resolution studies and gates such as doubling the reduced sound speed).
     History(HistoryArgs),
+    /// Where the energy goes, from each run's log.csv: kinetic energy, the artificial
+    /// viscosity's heating, and the pressure and stress work, as fractions of the initial energy
+    /// against time (runs with `[output] viscous_heating = true`).
+    Energy(EnergyArgs),
     /// Scatter of two columns of a campaign's training table (rows with status ok), with optional
     /// error bars, colour by a third column and the β(ρB) band implied by the observed Δv_T
     /// (cf. Raducan et al. 2024, Fig. 1).
@@ -134,6 +139,20 @@ pub struct HistoryArgs {
     pub out: Option<PathBuf>,
 }
 
+/// Arguments of `ejecta plot energy`.
+#[derive(Debug, Args)]
+pub struct EnergyArgs {
+    /// Output folders of `ejecta simulate` (with `log.csv`).
+    #[arg(required = true, num_args = 1..)]
+    pub run_dirs: Vec<PathBuf>,
+    /// Legend labels, one per run, in order [default: each folder's name].
+    #[arg(long = "label", value_name = "LABEL")]
+    pub labels: Vec<String>,
+    /// Output PNG [default: the first RUN_DIR/energy.png].
+    #[arg(long, value_name = "F.png")]
+    pub out: Option<PathBuf>,
+}
+
 /// Arguments of `ejecta plot corner`.
 #[derive(Debug, Args)]
 pub struct CornerArgs {
@@ -174,6 +193,7 @@ pub fn run(args: &PlotArgs) -> Result<()> {
         Figure::Slice(a) => slice(a),
         Figure::Cone(a) => cone(a),
         Figure::History(a) => history(a),
+        Figure::Energy(a) => energy(a),
         Figure::Runs(a) => runs(a),
     }
 }
@@ -413,14 +433,72 @@ fn cone(args: &ConeArgs) -> Result<()> {
     Ok(())
 }
 
-fn history(args: &HistoryArgs) -> Result<()> {
-    if !args.labels.is_empty() && args.labels.len() != args.run_dirs.len() {
+/// `--label`s must be one per run or none.
+fn check_labels(labels: &[String], run_dirs: &[PathBuf]) -> Result<()> {
+    if !labels.is_empty() && labels.len() != run_dirs.len() {
         bail!(
             "{} --label for {} runs: give one per run or none",
-            args.labels.len(),
-            args.run_dirs.len()
+            labels.len(),
+            run_dirs.len()
         );
     }
+    Ok(())
+}
+
+/// The legend label of run `k`: its `--label`, or its folder's name.
+fn run_label(labels: &[String], run_dirs: &[PathBuf], k: usize) -> String {
+    labels
+        .get(k)
+        .cloned()
+        .unwrap_or_else(|| file_label(&run_dirs[k]))
+}
+
+fn energy(args: &EnergyArgs) -> Result<()> {
+    check_labels(&args.labels, &args.run_dirs)?;
+    let logs = args
+        .run_dirs
+        .iter()
+        .map(|dir| {
+            check_run_dir(dir)?;
+            let log = dir.join("log.csv");
+            if !log.is_file() {
+                bail!("{} not found (written by `ejecta simulate`)", log.display());
+            }
+            Ok(log)
+        })
+        .collect::<Result<Vec<PathBuf>>>()?;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| args.run_dirs[0].join("energy.png"));
+    let log_refs: Vec<&Path> = logs.iter().map(PathBuf::as_path).collect();
+    crate::provenance::ensure_distinct(&out, &log_refs)?;
+    let runs = logs
+        .iter()
+        .enumerate()
+        .map(|(k, log)| Budget::read(log, &run_label(&args.labels, &args.run_dirs, k)))
+        .collect::<Result<Vec<Budget>>>()?;
+    // The numbers behind the figure, at each run's last row.
+    println!("run	t_last_s	initial_energy_j	kinetic	viscous_heating	pressure_stress_work");
+    for r in &runs {
+        let i = r.time_s.len() - 1;
+        println!(
+            "{}	{}	{:.6e}	{:.4e}	{:.4e}	{:.4e}",
+            r.label, r.time_s[i], r.initial_energy_j, r.kinetic[i], r.viscous[i], r.other[i]
+        );
+    }
+    let title = if runs.len() == 1 {
+        format!("{}: energy budget", runs[0].label)
+    } else {
+        format!("energy budget of {} runs", runs.len())
+    };
+    energy_figure(&out, &title, &runs)?;
+    eprintln!("wrote {}", out.display());
+    Ok(())
+}
+
+fn history(args: &HistoryArgs) -> Result<()> {
+    check_labels(&args.labels, &args.run_dirs)?;
     if !(args.tolerance_pct.is_finite() && args.tolerance_pct > 0.0) {
         bail!(
             "--tolerance-pct {}: must be a positive number",
@@ -445,12 +523,11 @@ fn history(args: &HistoryArgs) -> Result<()> {
         .iter()
         .enumerate()
         .map(|(k, diag)| {
-            let label = args
-                .labels
-                .get(k)
-                .cloned()
-                .unwrap_or_else(|| file_label(&args.run_dirs[k]));
-            History::read(diag, &label, args.from_s)
+            History::read(
+                diag,
+                &run_label(&args.labels, &args.run_dirs, k),
+                args.from_s,
+            )
         })
         .collect::<Result<Vec<History>>>()?;
     // The numbers behind the figure: each run at its last output, and its differences from the

@@ -174,7 +174,8 @@ const RUN_COLOURS: [RGBColor; 8] = [
     RGBColor(127, 127, 127),
 ];
 
-fn colour(k: usize) -> RGBColor {
+/// The line colour of run `k` (shared by the run figures).
+pub(crate) fn colour(k: usize) -> RGBColor {
     RUN_COLOURS[k % RUN_COLOURS.len()]
 }
 

@@ -2,6 +2,7 @@
 //! needed — see `inference::plot::ensure_fonts`).
 
 pub mod cone;
+pub mod energy;
 pub mod history;
 pub mod loo;
 pub mod runs;
