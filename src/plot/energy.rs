@@ -14,7 +14,6 @@
 use std::path::Path;
 
 use anyhow::{Result, anyhow, bail};
-use plotters::coord::ranged1d::ValueFormatter;
 use plotters::prelude::*;
 
 use super::history::colour;
@@ -50,18 +49,7 @@ impl Budget {
     /// to get the viscous heating when the run did not keep it.
     pub fn read(path: &Path, label: &str) -> Result<Budget> {
         let (rdr, header) = super::open_csv(path)?;
-        let cols = COLUMNS
-            .iter()
-            .map(|name| {
-                header.iter().position(|h| h == name).ok_or_else(|| {
-                    anyhow!(
-                        "{}: no `{name}` column (columns: {})",
-                        path.display(),
-                        header.join(", ")
-                    )
-                })
-            })
-            .collect::<Result<Vec<usize>>>()?;
+        let cols = super::column_indices(path, &header, &COLUMNS)?;
         let rows = super::numeric_rows(path, rdr, &header, &cols).map_err(|e| {
             if e.to_string().contains("column `viscous_heating`: ``") {
                 anyhow!(
@@ -92,13 +80,7 @@ impl Budget {
         let mut previous_s = f64::NEG_INFINITY;
         for (r, row) in rows.iter().enumerate() {
             let [t, ke, u, q] = [row[0], row[1], row[2], row[3]];
-            if t.is_nan() || t <= previous_s {
-                bail!(
-                    "{}: data row {}: time = {t} does not increase",
-                    path.display(),
-                    r + 1
-                );
-            }
+            super::check_time(path, r + 1, "time", t, previous_s)?;
             previous_s = t;
             if t > 0.0 {
                 b.time_s.push(t);
@@ -159,7 +141,7 @@ fn draw(path: &Path, title: &str, runs: &[Budget]) -> Result<()> {
         .y_label_area_size(80)
         .build_cartesian_2d((t0..t1).log_scale(), (y0..y1).log_scale())
         .map_err(plot_err)?;
-    mesh(&mut chart, caption)?;
+    super::time_mesh(&mut chart, caption)?;
     for (k, r) in runs.iter().enumerate() {
         let points = r
             .time_s
@@ -209,31 +191,12 @@ fn linear_panel(
         .y_label_area_size(80)
         .build_cartesian_2d((t0..t1).log_scale(), (lo - 0.05 * span)..(hi + 0.05 * span))
         .map_err(plot_err)?;
-    mesh(&mut chart, caption)?;
+    super::time_mesh(&mut chart, caption)?;
     for (k, r) in runs.iter().enumerate() {
         let points = r.time_s.iter().zip(pick(r)).map(|(&t, &v)| (t, v));
         series(&mut chart, points, k, &r.label)?;
     }
     super::draw_legend(&mut chart, legend)
-}
-
-fn mesh<DB: DrawingBackend, X, Y>(
-    chart: &mut ChartContext<'_, DB, Cartesian2d<X, Y>>,
-    y_desc: &str,
-) -> Result<()>
-where
-    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
-    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
-{
-    chart
-        .configure_mesh()
-        .max_light_lines(0)
-        .x_desc("time after impact (s)")
-        .y_desc(y_desc)
-        .x_label_formatter(&|v| super::tick_label(*v, 3, 1e-3, 1e5))
-        .y_label_formatter(&|v| super::tick_label(*v, 3, 1e-2, 1e4))
-        .draw()
-        .map_err(plot_err)
 }
 
 fn series<DB: DrawingBackend, X, Y>(

@@ -10,7 +10,7 @@
 
 use std::path::Path;
 
-use anyhow::{Result, anyhow, bail};
+use anyhow::{Result, bail};
 use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
@@ -40,18 +40,7 @@ impl History {
     /// the file, the data row and the column.
     pub fn read(path: &Path, label: &str, from_s: f64) -> Result<History> {
         let (rdr, header) = super::open_csv(path)?;
-        let cols = COLUMNS
-            .iter()
-            .map(|name| {
-                header.iter().position(|h| h == name).ok_or_else(|| {
-                    anyhow!(
-                        "{}: no `{name}` column (columns: {})",
-                        path.display(),
-                        header.join(", ")
-                    )
-                })
-            })
-            .collect::<Result<Vec<usize>>>()?;
+        let cols = super::column_indices(path, &header, &COLUMNS)?;
         let rows = super::numeric_rows(path, rdr, &header, &cols)?;
         let mut h = History {
             label: label.to_string(),
@@ -64,20 +53,7 @@ impl History {
         let mut previous_s = f64::NEG_INFINITY;
         for (r, row) in rows.iter().enumerate() {
             let t = row[0];
-            if !t.is_finite() {
-                bail!(
-                    "{}: data row {}, column `time_s`: {t} is not finite",
-                    path.display(),
-                    r + 1
-                );
-            }
-            if t <= previous_s {
-                bail!(
-                    "{}: data row {}: time_s = {t} does not increase",
-                    path.display(),
-                    r + 1
-                );
-            }
+            super::check_time(path, r + 1, "time_s", t, previous_s)?;
             previous_s = t;
             if t <= 0.0 || t < from_s {
                 continue;
@@ -245,15 +221,7 @@ fn chart<'a, 'b>(
         .y_label_area_size(70)
         .build_cartesian_2d(t0..t1, y0..y1)
         .map_err(plot_err)?;
-    chart
-        .configure_mesh()
-        .max_light_lines(0)
-        .x_desc("time after impact (s)")
-        .y_desc(y_desc)
-        .x_label_formatter(&|v| super::tick_label(*v, 3, 1e-3, 1e5))
-        .y_label_formatter(&|v| super::tick_label(*v, 3, 1e-2, 1e4))
-        .draw()
-        .map_err(plot_err)?;
+    super::time_mesh(&mut chart, y_desc)?;
     Ok(chart)
 }
 

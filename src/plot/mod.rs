@@ -12,6 +12,8 @@ use std::path::{Path, PathBuf};
 
 use plotters::chart::{ChartContext, SeriesLabelPosition};
 use plotters::coord::CoordTranslate;
+use plotters::coord::cartesian::Cartesian2d;
+use plotters::coord::ranged1d::{Ranged, ValueFormatter};
 use plotters::prelude::{BLACK, Color, DrawingBackend, WHITE};
 
 /// A plotters error as an `anyhow` error.
@@ -34,6 +36,26 @@ where
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK.mix(0.5))
         .label_font(("sans-serif", 13))
+        .draw()
+        .map_err(plot_err)
+}
+
+/// The mesh of a panel against time after impact, with the run figures' tick labels.
+pub(crate) fn time_mesh<DB: DrawingBackend, X, Y>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<X, Y>>,
+    y_desc: &str,
+) -> anyhow::Result<()>
+where
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    chart
+        .configure_mesh()
+        .max_light_lines(0)
+        .x_desc("time after impact (s)")
+        .y_desc(y_desc)
+        .x_label_formatter(&|v| tick_label(*v, 3, 1e-3, 1e5))
+        .y_label_formatter(&|v| tick_label(*v, 3, 1e-2, 1e4))
         .draw()
         .map_err(plot_err)
 }
@@ -91,6 +113,51 @@ pub(crate) fn open_csv(path: &Path) -> anyhow::Result<(csv::Reader<std::fs::File
         .map(String::from)
         .collect();
     Ok((rdr, header))
+}
+
+/// The indices in `header` of the columns `names`; an error names the file, the missing
+/// column and the columns there are.
+pub(crate) fn column_indices(
+    path: &Path,
+    header: &[String],
+    names: &[&str],
+) -> anyhow::Result<Vec<usize>> {
+    names
+        .iter()
+        .map(|name| {
+            header.iter().position(|h| h == name).ok_or_else(|| {
+                anyhow::anyhow!(
+                    "{}: no `{name}` column (columns: {})",
+                    path.display(),
+                    header.join(", ")
+                )
+            })
+        })
+        .collect()
+}
+
+/// Checks that the time `t` of data row `row` (1-based) is finite and later than `previous`;
+/// the error names the file, the row and the column.
+pub(crate) fn check_time(
+    path: &Path,
+    row: usize,
+    column: &str,
+    t: f64,
+    previous: f64,
+) -> anyhow::Result<()> {
+    if !t.is_finite() {
+        anyhow::bail!(
+            "{}: data row {row}, column `{column}`: {t} is not finite",
+            path.display()
+        );
+    }
+    if t <= previous {
+        anyhow::bail!(
+            "{}: data row {row}: {column} = {t} does not increase",
+            path.display()
+        );
+    }
+    Ok(())
 }
 
 /// The cells of columns `cols` (indices into `header`) of every data row of `rdr`, as numbers
