@@ -189,13 +189,15 @@ pub fn evaluate_with_models(
         cfg.max_neighbours,
     )?;
     Ok(evaluate_with_neighbours(
-        state, &nl, stress, porosity, artificial, materials, cfg,
+        state, &nl, stress, porosity, artificial, materials, cfg, false,
     ))
 }
 
 /// [`evaluate_with_models`] with the neighbour list `nl` of `state` given (for instance from
 /// a [`NeighbourCache`](crate::sph::neighbour_cache::NeighbourCache)); `cfg.max_neighbours`
-/// is not checked again.
+/// is not checked again. `viscous_heating` asks for [`Derivatives::viscous_heating_rate`]
+/// (zeros without it, so that a run without the energy budget keeps the pair loop it had).
+#[allow(clippy::too_many_arguments)]
 pub fn evaluate_with_neighbours(
     state: &StateView<'_>,
     nl: &NeighbourList,
@@ -204,6 +206,7 @@ pub fn evaluate_with_neighbours(
     artificial: Option<ArtificialStressView>,
     materials: &[SphMaterial],
     cfg: &RhsConfig,
+    viscous_heating: bool,
 ) -> Derivatives {
     let n = state.mass_kg.len();
     let k = cfg.kernel;
@@ -361,7 +364,11 @@ pub fn evaluate_with_neighbours(
                 .into_par_iter()
                 .enumerate()
                 .for_each(|(i, (acc, drho, du, dq, mmax, sdot))| {
-                    let r = pairs.sums::<true>(i);
+                    let r = if viscous_heating {
+                        pairs.sums::<true, true>(i)
+                    } else {
+                        pairs.sums::<true, false>(i)
+                    };
                     *acc = r.acceleration;
                     *drho = r.density_rate;
                     *mmax = r.max_mu;
@@ -398,7 +405,11 @@ pub fn evaluate_with_neighbours(
                 .into_par_iter()
                 .enumerate()
                 .for_each(|(i, (acc, drho, du, dq, mmax))| {
-                    let r = pairs.sums::<false>(i);
+                    let r = if viscous_heating {
+                        pairs.sums::<false, true>(i)
+                    } else {
+                        pairs.sums::<false, false>(i)
+                    };
                     *acc = r.acceleration;
                     *drho = r.density_rate;
                     *du = r.energy_rate;
@@ -455,9 +466,10 @@ impl PairLoop<'_> {
     /// count or the instruction set. A short last group is padded with `i` itself, whose terms
     /// are exactly zero (x_ii = v_ii = 0, so ∇W = 0 and μ = 0). `STRESS` adds the
     /// deviatoric-stress terms and the velocity-gradient and correction sums; as a compile-time
-    /// switch it keeps them out of the hydro loop.
+    /// switch it keeps them out of the hydro loop. `HEAT` adds the viscous heating sum, in the
+    /// same way kept out of runs without the energy budget.
     #[inline]
-    fn sums<const STRESS: bool>(&self, i: usize) -> PairSums {
+    fn sums<const STRESS: bool, const HEAT: bool>(&self, i: usize) -> PairSums {
         let k = self.kernel;
         let pi_ = &self.packed[i];
         let sp = F64x4::splat;
@@ -507,7 +519,9 @@ impl PairLoop<'_> {
             worst = worst.max(-mu_ij);
             let f = momentum(m_j, p_i + lanes!(p_over_rho2), pi_ij, gw);
             e += energy(m_j, p_i, pi_ij, vij, gw);
-            q += viscous_heating(m_j, pi_ij, vij, gw);
+            if HEAT {
+                q += viscous_heating(m_j, pi_ij, vij, gw);
+            }
             d += continuity(lanes!(m_over_rho), vij, gw);
             if STRESS {
                 let s = js.map(|j| &self.s_over_rho2[j as usize]);

@@ -520,6 +520,18 @@ impl Simulation {
         Ok(())
     }
 
+    /// Starts the energy budget's [`VISCOUS_HEATING_FIELD`] at zero (if not kept already) and
+    /// re-evaluates the derivatives at the current state with the heating rate in them, so that
+    /// the first step integrates it like u. Nothing else changes: the gravity field is not
+    /// renewed, and the evaluation repeats the stored one.
+    pub fn keep_viscous_heating(&mut self) -> Result<(), SolverError> {
+        if self.particles.field(VISCOUS_HEATING_FIELD).is_none() {
+            self.particles.field_mut(VISCOUS_HEATING_FIELD);
+            self.derivatives = self.evaluate_at_current()?;
+        }
+        Ok(())
+    }
+
     /// The renewal schedule of a cached self-gravity field, (steps, seconds) (`None`: evaluated
     /// every time).
     fn gravity_cache_schedule(&self) -> Option<(u64, f64)> {
@@ -656,6 +668,7 @@ impl Simulation {
             artificial,
             &self.materials,
             rhs,
+            self.particles.field(VISCOUS_HEATING_FIELD).is_some(),
         ))
     }
 
@@ -1285,7 +1298,7 @@ mod tests {
             })
             .collect();
         let mut sim = Simulation::new(p, mats, cube_config(8)).unwrap();
-        sim.particles.field_mut(VISCOUS_HEATING_FIELD);
+        sim.keep_viscous_heating().unwrap();
         sim
     }
 

@@ -375,8 +375,11 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
                 }
             };
             // The budget starts at t = 0, after the relaxation.
-            if scenario.output.viscous_heating {
-                sim.particles.field_mut(VISCOUS_HEATING_FIELD);
+            if scenario.output.viscous_heating
+                && let Err(source) = sim.keep_viscous_heating()
+            {
+                let snapshot = out.snapshot(&sim, 0)?;
+                return Err(RunError::Solver { source, snapshot });
             }
             write_atomic(&out.log, format!("{LOG_HEADER}\n").as_bytes())
                 .map_err(io_err(&out.log))?;
