@@ -210,12 +210,34 @@ fn check_run_dir(dir: &Path) -> Result<()> {
 
 /// The run's `diagnostics.csv`, with an error naming the path when the run or the file is missing.
 fn diagnostics_of(run_dir: &Path) -> Result<PathBuf> {
+    run_file(run_dir, "diagnostics.csv", "impact runs")
+}
+
+/// The file `name` of a run folder, with an error naming the path (and what writes the file)
+/// when the run or the file is missing.
+fn run_file(run_dir: &Path, name: &str, written_by: &str) -> Result<PathBuf> {
     check_run_dir(run_dir)?;
-    let diag = run_dir.join("diagnostics.csv");
-    if !diag.is_file() {
-        bail!("{} not found (written by impact runs)", diag.display());
+    let path = run_dir.join(name);
+    if !path.is_file() {
+        bail!("{} not found (written by {written_by})", path.display());
     }
-    Ok(diag)
+    Ok(path)
+}
+
+/// The output of a figure drawn from several runs' files `inputs`: `out`, or `default_name` in
+/// the first run folder; refused when it is one of the inputs.
+fn figure_out(
+    out: &Option<PathBuf>,
+    run_dirs: &[PathBuf],
+    default_name: &str,
+    inputs: &[PathBuf],
+) -> Result<PathBuf> {
+    let out = out
+        .clone()
+        .unwrap_or_else(|| run_dirs[0].join(default_name));
+    let refs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
+    crate::provenance::ensure_distinct(&out, &refs)?;
+    Ok(out)
 }
 
 /// The last component of `path` (the whole path when it has none), for titles and legends.
@@ -458,21 +480,9 @@ fn energy(args: &EnergyArgs) -> Result<()> {
     let logs = args
         .run_dirs
         .iter()
-        .map(|dir| {
-            check_run_dir(dir)?;
-            let log = dir.join("log.csv");
-            if !log.is_file() {
-                bail!("{} not found (written by `ejecta simulate`)", log.display());
-            }
-            Ok(log)
-        })
+        .map(|dir| run_file(dir, "log.csv", "`ejecta simulate`"))
         .collect::<Result<Vec<PathBuf>>>()?;
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| args.run_dirs[0].join("energy.png"));
-    let log_refs: Vec<&Path> = logs.iter().map(PathBuf::as_path).collect();
-    crate::provenance::ensure_distinct(&out, &log_refs)?;
+    let out = figure_out(&args.out, &args.run_dirs, "energy.png", &logs)?;
     let runs = logs
         .iter()
         .enumerate()
@@ -513,12 +523,7 @@ fn history(args: &HistoryArgs) -> Result<()> {
         .iter()
         .map(|dir| diagnostics_of(dir))
         .collect::<Result<Vec<PathBuf>>>()?;
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| args.run_dirs[0].join("history.png"));
-    let input_refs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
-    crate::provenance::ensure_distinct(&out, &input_refs)?;
+    let out = figure_out(&args.out, &args.run_dirs, "history.png", &inputs)?;
     let runs = inputs
         .iter()
         .enumerate()

@@ -1252,15 +1252,19 @@ mod tests {
         }
     }
 
+    /// A velocity with components uniform in [−1, 1) (the lattice position is not used).
+    fn random_velocity(rng: &mut StdRng, _x: [f64; 3]) -> [f64; 3] {
+        [
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        ]
+    }
+
     fn gas_cube(side: usize, seed: u64, balsara: bool) -> Simulation {
-        let random_v = |rng: &mut StdRng, _| {
-            [
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-            ]
-        };
-        let p = lattice(side, seed, random_v, |rng| rng.random_range(0.5..2.0));
+        let p = lattice(side, seed, random_velocity, |rng| {
+            rng.random_range(0.5..2.0)
+        });
         let mats = (0..2)
             .map(|k| SphMaterial {
                 name: format!("gas{k}"),
@@ -1306,13 +1310,7 @@ mod tests {
     /// all of it, and the kinetic energy lost is the heat to the integrator's accuracy.
     #[test]
     fn viscous_heating_is_the_whole_heating_of_a_pressureless_flow() {
-        let mut sim = dust_cube(|rng, _| {
-            [
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-            ]
-        });
+        let mut sim = dust_cube(random_velocity);
         let c0 = Conserved::of(&sim.particles);
         for _ in 0..30 {
             sim.advance(f64::INFINITY).unwrap();
