@@ -10,7 +10,9 @@
 //!    published porous form (K_new/α)(αρ/ρ0 − 1); u is still integrated but no longer enters P;
 //! 3. the sound speed is √(K_new/ρ0) for solid and porous particles alike;
 //! 4. G_new = 3K_new(1 − 2ν)/(2(1 + ν)) with the material's Poisson ratio ν (from K_old, G_old);
-//! 5. strength parameters, gravity and viscosity stay as they are;
+//! 5. strength parameters and gravity stay as they are; so does the artificial viscosity,
+//!    unless the stage sets its own (`viscosity`, a numerical setting for the slow crater
+//!    flow: it replaces the coefficients of the materials the stage changes);
 //! 6. compaction is frozen explicitly (a choice of physics.md §8): α keeps its value, unless
 //!    `compaction = true` keeps the crush curve acting on the soft law's pressure.
 //!
@@ -19,6 +21,7 @@
 
 use super::eos::{Eos, Murnaghan};
 use super::integrator::{Simulation, SolverError};
+use super::interactions::ViscosityParams;
 
 /// `[late_stage]` of a scenario.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
@@ -40,6 +43,12 @@ pub struct LateStage {
     /// at t = 0), where compaction is what dissipates the impact's energy in a porous target.
     #[serde(default)]
     pub compaction: bool,
+    /// Artificial-viscosity coefficients from this switch on, for every material the stage
+    /// changes (those with a solid EOS); `None` keeps each material's own (or an earlier
+    /// stage's). Lets a run separate the viscosity's effect on the shock phase from its effect
+    /// on the crater flow.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub viscosity: Option<ViscosityParams>,
 }
 
 fn no_tension() -> f64 {
@@ -62,7 +71,8 @@ pub enum LateStageError {
 }
 
 impl LateStage {
-    /// Checks t_s ≥ 0, c_new > 0 (finite) and 0 ≤ ρ_limit ≤ 1.
+    /// Checks t_s ≥ 0, c_new > 0 (finite), 0 ≤ ρ_limit ≤ 1 and, when given, viscosity
+    /// coefficients ≥ 0 (finite).
     pub fn validate(&self) -> Result<(), LateStageError> {
         if !(self.switch_time_s.is_finite() && self.switch_time_s >= 0.0) {
             return Err(LateStageError::Invalid {
@@ -84,6 +94,17 @@ impl LateStage {
                 value: self.rho_limit,
                 requirement: "must be in [0, 1]",
             });
+        }
+        if let Some(v) = &self.viscosity {
+            for (key, value) in [("viscosity.alpha", v.alpha), ("viscosity.beta", v.beta)] {
+                if !(value.is_finite() && value >= 0.0) {
+                    return Err(LateStageError::Invalid {
+                        key,
+                        value,
+                        requirement: "must be finite and >= 0",
+                    });
+                }
+            }
         }
         Ok(())
     }
@@ -115,6 +136,9 @@ impl LateStage {
                 n: 1.0,
                 rho_limit: self.rho_limit,
             });
+            if let Some(v) = self.viscosity {
+                mat.viscosity = v;
+            }
             if let Some(Some(solid)) = sim.solids.get_mut(m)
                 && solid.shear_modulus_pa > 0.0
             {
@@ -181,6 +205,25 @@ mod tests {
                 sound_speed_ms,
                 rho_limit,
                 compaction: false,
+                viscosity: None,
+            };
+            let e = bad.validate().unwrap_err().to_string();
+            assert!(e.contains(key), "{e}");
+        }
+        for (alpha, beta, key) in [
+            (-0.5, 1.0, "viscosity.alpha"),
+            (1.0, f64::NAN, "viscosity.beta"),
+        ] {
+            let bad = LateStage {
+                switch_time_s: 1.0,
+                sound_speed_ms: 10.0,
+                rho_limit: 1.0,
+                compaction: false,
+                viscosity: Some(ViscosityParams {
+                    alpha,
+                    beta,
+                    balsara: false,
+                }),
             };
             let e = bad.validate().unwrap_err().to_string();
             assert!(e.contains(key), "{e}");
@@ -221,6 +264,7 @@ mod tests {
             sound_speed_ms: 17.0,
             rho_limit: 1.0,
             compaction: false,
+            viscosity: None,
         };
         ls.switch(&mut sim).unwrap();
         let rho0 = Tillotson::basalt().rho0_kgm3;
@@ -257,6 +301,7 @@ mod tests {
                 sound_speed_ms: 30.0,
                 rho_limit: 0.0,
                 compaction,
+                viscosity: None,
             };
             ls.apply_tables(&mut sim);
             let after = sim.porosity[0].unwrap();
@@ -276,5 +321,38 @@ mod tests {
                 .0;
             assert!(p < 0.0, "{p}");
         }
+    }
+
+    #[test]
+    fn stage_viscosity_replaces_the_solid_materials_coefficients_only() {
+        use crate::sph::eos::IdealGas;
+        let mut sim = rock_sim();
+        let gas = SphMaterial {
+            name: "gas".into(),
+            eos: Eos::IdealGas(IdealGas { gamma: 1.4 }),
+            viscosity: Default::default(),
+        };
+        sim.materials.push(gas);
+        sim.solids.push(None);
+        sim.porosity.push(None);
+        let soft = ViscosityParams {
+            alpha: 0.5,
+            beta: 1.0,
+            balsara: true,
+        };
+        let mut ls = LateStage {
+            switch_time_s: 0.0,
+            sound_speed_ms: 30.0,
+            rho_limit: 1.0,
+            compaction: false,
+            viscosity: None,
+        };
+        // Without its own coefficients a stage keeps the materials'.
+        ls.apply_tables(&mut sim);
+        assert_eq!(sim.materials[0].viscosity, ViscosityParams::default());
+        ls.viscosity = Some(soft);
+        ls.apply_tables(&mut sim);
+        assert_eq!(sim.materials[0].viscosity, soft);
+        assert_eq!(sim.materials[1].viscosity, ViscosityParams::default());
     }
 }

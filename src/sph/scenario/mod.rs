@@ -845,6 +845,23 @@ right = { density_kgm3 = 0.125, internal_energy_jkg = 2.0 }
             e.contains("materials.gas.library") && e.contains("unknown material"),
             "{e}"
         );
+
+        let stage = |viscosity: &str| {
+            format!(
+                "{SOD}\n[[late_stage]]\nswitch_time_s = 0.1\nsound_speed_ms = 5.0\nviscosity = {viscosity}\n"
+            )
+        };
+        let s = Scenario::from_toml(&stage("{ alpha = 0.5, beta = 1.0 }"), Path::new("s.toml"))
+            .unwrap();
+        let v = s.late_stage[0].viscosity.unwrap();
+        assert_eq!((v.alpha, v.beta, v.balsara), (0.5, 1.0, false));
+        let e = error_of(&stage("{ alpha = -0.5 }"));
+        assert!(
+            e.contains("late_stage[0]") && e.contains("viscosity.alpha"),
+            "{e}"
+        );
+        let e = error_of(&stage("{ alpha = 0.5, bta = 1.0 }"));
+        assert!(e.contains("bta"), "{e}");
     }
 
     #[test]
