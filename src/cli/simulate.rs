@@ -38,7 +38,8 @@ pub struct SimulateArgs {
     /// scenario's own particle count.
     #[arg(long)]
     pub resolution: Option<Resolution>,
-    /// No progress bar and no final report on stderr.
+    /// No progress report and no final report on stderr. Without it, progress is a bar on a
+    /// terminal and one line a minute when stderr is a file (nohup, SLURM).
     #[arg(long)]
     pub quiet: bool,
 }

@@ -1,5 +1,5 @@
 //! The run driver behind `ejecta simulate`: output cadence, snapshots, `log.csv`, checkpoints,
-//! resume, progress bar and `summary.toml`.
+//! resume, progress report and `summary.toml`.
 //!
 //! A run is a pure function of its scenario file: the state written at any step does not depend
 //! on the thread count, on checkpoint cadence, or on whether the run was resumed.
@@ -15,6 +15,7 @@ use crate::provenance::hex;
 
 use super::conservation::Conserved;
 use super::integrator::{Limiter, Simulation, SolverError, TimeStepLimit};
+use super::io::progress::Progress;
 use super::io::{checkpoint, material_names, push_number, write_atomic, write_snapshot};
 use super::material_table::SphMaterial;
 use super::particles::{Particles, VISCOUS_HEATING_FIELD};
@@ -32,7 +33,7 @@ pub struct RunOptions {
     pub resume: bool,
     /// Overrides the scenario's snapshot format.
     pub format: Option<SnapshotFormat>,
-    /// Draw a progress bar on stderr.
+    /// Report progress on stderr: a bar on a terminal, a line a minute otherwise.
     pub progress: bool,
     /// Worker threads in use (recorded in the summary).
     pub threads: usize,
@@ -358,15 +359,15 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
                 }
             };
             sim.fixed_velocity = setup.fixed_velocity.clone();
-            let relax_bar = progress_bar(opts.progress);
+            let mut relax_progress = Progress::stderr(opts.progress);
             let phases = RunPhases::start(
                 &mut sim,
                 &scenario,
                 target_summary.as_ref(),
                 &opts.out_dir,
-                |t| relax_bar.set_message(format!("relaxation: t = {t:.4e} s")),
+                |t| relax_progress.update(None, || format!("relaxation: t = {t:.4e} s")),
             );
-            relax_bar.finish_and_clear();
+            relax_progress.finish();
             let mut phases = match phases {
                 Ok(p) => p,
                 Err(e) => {
@@ -393,7 +394,7 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
     let initial = initial_state.unwrap_or_else(|| sim.conserved());
     let start_step = sim.step;
 
-    let bar = progress_bar(opts.progress);
+    let mut progress = Progress::stderr(opts.progress);
 
     let ck_steps = scenario.output.checkpoint_every_steps;
     let ck_minutes = scenario.output.checkpoint_every_minutes;
@@ -426,7 +427,7 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
                 // A collapsing step leaves the state untouched; a non-finite state is written
                 // as it is, so the offending particle can be inspected.
                 let snapshot = out.snapshot(&sim, next_output)?;
-                bar.abandon();
+                progress.abandon();
                 return Err(RunError::Solver { source, snapshot });
             }
         };
@@ -438,7 +439,7 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
         }
         if let Err(e) = phases.after_step(&mut sim) {
             out.snapshot(&sim, next_output)?;
-            bar.abandon();
+            progress.abandon();
             return Err(e.into());
         }
         if at_output {
@@ -459,11 +460,12 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
             save_checkpoint(&sim, next_output)?;
             last_ck_wall = Instant::now();
         }
-        bar.set_position((sim.time_s / end * 1e6) as u64);
-        bar.set_message(format!(
-            "t = {:.4e} s  step {}  dt = {:.3e} s ({})",
-            sim.time_s, sim.step, limit.dt_s, limit.limiter
-        ));
+        progress.update(Some(sim.time_s / end), || {
+            format!(
+                "t = {:.4e} s  step {}  dt = {:.3e} s ({})",
+                sim.time_s, sim.step, limit.dt_s, limit.limiter
+            )
+        });
         if stopped_on_plateau {
             eprintln!(
                 "note: beta and the ejected mass reached a plateau at t = {:.4e} s; stopping",
@@ -472,7 +474,7 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
             break;
         }
     }
-    bar.finish_and_clear();
+    progress.finish();
     if checkpointing && !already_finished {
         save_checkpoint(&sim, next_output)?;
     }
@@ -510,20 +512,6 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
         )?;
     }
     Ok(report)
-}
-
-/// The progress bar of a run on stderr (hidden unless `shown`).
-fn progress_bar(shown: bool) -> indicatif::ProgressBar {
-    if !shown {
-        return indicatif::ProgressBar::hidden();
-    }
-    let b = indicatif::ProgressBar::new(1_000_000);
-    if let Ok(style) = indicatif::ProgressStyle::with_template(
-        "{elapsed_precise} [{bar:30}] {percent:>3}% ETA {eta_precise} {msg}",
-    ) {
-        b.set_style(style.progress_chars("=> "));
-    }
-    b
 }
 
 /// Whether `path` is a readable summary of a run of the scenario with SHA-256 `sha` that

@@ -1,11 +1,13 @@
 //! Files a run writes: snapshots (`vtu`, `csv`, and `h5part` with the `hdf5` feature),
-//! checkpoints, the output folder's bookkeeping, and the atomic-write helper.
+//! checkpoints, the output folder's bookkeeping, the atomic-write helper, and the progress
+//! report on stderr.
 
 pub mod checkpoint;
 pub mod csv;
 #[cfg(feature = "hdf5")]
 pub mod h5part;
 pub mod out_dir;
+pub mod progress;
 pub mod vtu;
 
 use std::io::Write;
