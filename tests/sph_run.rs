@@ -523,3 +523,86 @@ fn neighbour_overflow_at_start_is_reported_after_writing_the_initial_state() {
     assert!(e.contains("00000.csv"), "{e}");
     assert!(out.join("snapshots/00000.csv").exists());
 }
+
+#[test]
+fn snapshot_of_a_checkpoint_equals_the_run_s_own_snapshot() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scenario = write_scenario(tmp.path(), BLAST);
+    let out = tmp.path().join("run");
+    let report = in_pool(1, || run(&scenario, &opts(&out, false))).unwrap();
+    let newest = checkpoint::list(&out.join("checkpoints")).unwrap()[0].clone();
+    assert_eq!(
+        newest,
+        checkpoint::path_for(&out.join("checkpoints"), report.steps)
+    );
+    let (_, last) = last_snapshot(&out);
+
+    // From the run folder (its newest checkpoint, the final state) and from a file.
+    let stderr = ok_stderr(&common::ejecta(
+        tmp.path(),
+        &[
+            "snapshot",
+            "scenario.toml",
+            "--run",
+            "run",
+            "--to",
+            "now.csv",
+        ],
+    ));
+    assert!(
+        stderr.contains(&format!("step {}", report.steps)),
+        "{stderr}"
+    );
+    assert!(std::fs::read(tmp.path().join("now.csv")).unwrap() == last);
+    let ck20 = checkpoint::path_for(Path::new("run/checkpoints"), 20);
+    let ck20 = ck20.to_str().unwrap();
+    common::ok(&common::ejecta(
+        tmp.path(),
+        &[
+            "snapshot",
+            "scenario.toml",
+            "--run",
+            ck20,
+            "--to",
+            "s20.vtu",
+        ],
+    ));
+    assert!(
+        std::fs::read_to_string(tmp.path().join("s20.vtu"))
+            .unwrap()
+            .contains("<VTKFile")
+    );
+
+    // Another scenario's checkpoint, a folder without checkpoints, an unknown extension.
+    std::fs::write(tmp.path().join("other.toml"), BLAST.replace("0.08", "0.09")).unwrap();
+    let e = common::fails(&common::ejecta(
+        tmp.path(),
+        &["snapshot", "other.toml", "--run", "run", "--to", "x.csv"],
+    ));
+    assert!(e.contains("SHA-256"), "{e}");
+    std::fs::create_dir(tmp.path().join("empty")).unwrap();
+    let e = common::fails(&common::ejecta(
+        tmp.path(),
+        &[
+            "snapshot",
+            "scenario.toml",
+            "--run",
+            "empty",
+            "--to",
+            "x.csv",
+        ],
+    ));
+    assert!(e.contains("no valid checkpoint"), "{e}");
+    let e = common::fails(&common::ejecta(
+        tmp.path(),
+        &["snapshot", "scenario.toml", "--run", "run", "--to", "x.txt"],
+    ));
+    assert!(e.contains("--format"), "{e}");
+    assert!(!tmp.path().join("x.csv").exists());
+}
+
+/// Asserts success and returns stderr.
+fn ok_stderr(out: &std::process::Output) -> String {
+    common::ok(out);
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}

@@ -6,6 +6,7 @@ pub mod invert;
 pub mod plot;
 pub mod predict;
 pub mod simulate;
+pub mod snapshot;
 pub mod train;
 
 use std::process::ExitCode;
@@ -38,6 +39,8 @@ pub enum Command {
     Analyze(analyze::AnalyzeArgs),
     /// Plan, run (locally or on SLURM, resumable) and collect campaigns of SPH runs.
     Campaign(campaign::CampaignArgs),
+    /// Write a snapshot from a run's checkpoint (a look at a run in progress).
+    Snapshot(snapshot::SnapshotArgs),
 }
 
 /// Runs the command line and maps errors to a message on stderr and exit status 1.
@@ -51,6 +54,7 @@ pub fn main() -> ExitCode {
         Command::Plot(a) => plot::run(a),
         Command::Analyze(a) => analyze::run(a),
         Command::Campaign(a) => campaign::run(a),
+        Command::Snapshot(a) => snapshot::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

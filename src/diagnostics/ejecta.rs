@@ -1,11 +1,14 @@
 //! Which material escapes the target, and the mass budgets: ejected mass (faster than the local
 //! escape speed) and displaced mass (bound material moved more than a threshold).
 //!
-//! A particle escapes when its specific orbital energy relative to the bound body is positive:
-//! ½|v − v_cm|² + Φ(x) > 0, where v_cm is the centre-of-mass velocity of the bound mass and Φ the
-//! gravitational potential of the bound mass at the particle (physics.md §10). Because the bound
-//! set defines Φ and v_cm, the split is iterated from "everything bound" until it no longer
-//! changes. The local escape speed is v_esc = √(−2Φ) and the asymptotic speed of an escaping
+//! A particle escapes when its specific orbital energy relative to the bound body is positive,
+//! ½|v − v_cm|² + Φ(x) > 0, and it is not moving towards the body, (x − x_cm)·(v − v_cm) ≥ 0.
+//! Here v_cm and x_cm are the centre-of-mass velocity and position of the bound mass and Φ the
+//! gravitational potential of the bound mass at the particle (physics.md §10). The direction
+//! condition keeps out material that is faster than escape but heading into the target, where
+//! it will stop: in impact runs, surface particles pulled back at 0.1–0.2 m/s by the tension
+//! limit in the late stage (docs/diagnostics.md §2). Because the bound set defines Φ, x_cm and
+//! v_cm, the split is iterated from "everything bound" until it no longer changes. The local escape speed is v_esc = √(−2Φ) and the asymptotic speed of an escaping
 //! particle v_∞ = √(|v − v_cm|² − v_esc²).
 
 use super::{DiagnosticsError, check_len, check_value, dot};
@@ -173,10 +176,9 @@ pub fn classify(p: &ParticleView, s: &EscapeSettings) -> Result<Classification, 
         potential = bound_potential(p, &bound, m_b, x_cm, s);
         let next: Vec<bool> = (0..n)
             .map(|i| {
-                let v2 = (0..3)
-                    .map(|k| (p.velocity_ms[i][k] - v_cm[k]).powi(2))
-                    .sum::<f64>();
-                0.5 * v2 + potential[i] <= 0.0
+                let v = [0, 1, 2].map(|k| p.velocity_ms[i][k] - v_cm[k]);
+                let r = [0, 1, 2].map(|k| p.position_m[i][k] - x_cm[k]);
+                0.5 * dot(v, v) + potential[i] <= 0.0 || dot(r, v) < 0.0
             })
             .collect();
         if !next.iter().any(|&b| b) {
@@ -393,6 +395,33 @@ mod tests {
         let v_inf = (1.01f64 * 1.01 - 1.0).sqrt() * v_esc;
         assert!((c.asymptotic_speed_ms[n] - v_inf).abs() < 1e-6 * v_esc);
         assert!((ejected_mass_kg(&p, &c) - 1e-6).abs() < 1e-15);
+    }
+
+    #[test]
+    fn material_heading_into_the_body_is_bound_however_fast() {
+        // Just outside the ball (radius 4), three times the escape speed there: moving out it
+        // escapes, moving in it will stop in the body.
+        let (x0, _, m0) = ball_with(&[]);
+        let v_esc = (2.0 * m0.iter().sum::<f64>() / 4.5).sqrt();
+        let (x, v, m) = ball_with(&[
+            ([4.5, 0.0, 0.0], [3.0 * v_esc, 0.0, 0.0]),
+            ([0.0, 0.0, 4.5], [0.0, 0.0, -3.0 * v_esc]),
+            ([0.0, 0.0, -4.5], [1.0 * v_esc, 0.0, -2.0 * v_esc]),
+        ]);
+        let p = ParticleView {
+            position_m: &x,
+            velocity_ms: &v,
+            mass_kg: &m,
+        };
+        let s = EscapeSettings {
+            potential: PotentialModel::PointMass,
+            g: 1.0,
+            max_iterations: 10,
+        };
+        let c = classify(&p, &s).unwrap();
+        let n = x0.len();
+        assert_eq!(&c.escaping[n..], &[true, false, true]);
+        assert_eq!(c.asymptotic_speed_ms[n + 1], 0.0);
     }
 
     #[test]

@@ -113,6 +113,26 @@ pub enum RunError {
     /// Relaxation, projectile, late-stage switch, ejecta removal or impact diagnostics failed.
     #[error(transparent)]
     Phase(#[from] PhaseError),
+    /// A checkpoint file named explicitly could not be read.
+    #[error("{}: {source}", path.display())]
+    Checkpoint {
+        /// Checkpoint file.
+        path: PathBuf,
+        /// Why it was rejected.
+        source: checkpoint::CheckpointError,
+    },
+    /// A run folder holds no valid checkpoint.
+    #[error("{}: no valid checkpoint{}", dir.display(), match newest {
+        Some(why) => format!("; the newest was rejected: {why}"),
+        None => " (a run writes them when its scenario sets `[output] \
+                 checkpoint_every_steps` or `checkpoint_every_minutes`)".into(),
+    })]
+    NoCheckpoint {
+        /// The folder searched.
+        dir: PathBuf,
+        /// The newest checkpoint file there and why it was rejected, if there was one.
+        newest: Option<String>,
+    },
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
@@ -202,35 +222,63 @@ impl Outputs {
     }
 }
 
-/// Runs the scenario at `scenario_path` to its end time.
-pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunError> {
-    let wall = Instant::now();
-    let text = std::fs::read(scenario_path).map_err(|source| ScenarioError::Io {
-        path: scenario_path.to_path_buf(),
+/// Reads and parses the scenario at `path` with the `resolution` preset applied, and returns
+/// it with the SHA-256 that identifies the run in its checkpoints (the file's bytes plus the
+/// preset, which changes the run).
+fn load_scenario(
+    path: &Path,
+    resolution: Option<Resolution>,
+) -> Result<(Scenario, [u8; 32]), RunError> {
+    let text = std::fs::read(path).map_err(|source| ScenarioError::Io {
+        path: path.to_path_buf(),
         source,
     })?;
-    // A resolution preset changes the run: it is part of the identity checkpoints carry.
     let mut hasher = Sha256::new();
     hasher.update(&text);
-    if let Some(r) = opts.resolution {
+    if let Some(r) = resolution {
         hasher.update(format!("\nresolution = {r}\n").as_bytes());
     }
     let sha: [u8; 32] = hasher.finalize().into();
     let text = String::from_utf8(text).map_err(|e| ScenarioError::Parse {
-        path: scenario_path.to_path_buf(),
+        path: path.to_path_buf(),
         message: format!("not UTF-8: {e}"),
     })?;
-    let mut scenario = Scenario::from_toml(&text, scenario_path)?;
-    if let Some(r) = opts.resolution
+    let mut scenario = Scenario::from_toml(&text, path)?;
+    if let Some(r) = resolution
         && !r.apply(&mut scenario)
     {
         return Err(ScenarioError::Invalid {
-            path: scenario_path.to_path_buf(),
+            path: path.to_path_buf(),
             key: "initial".into(),
             message: format!("--resolution {r} needs a `target` initial condition"),
         }
         .into());
     }
+    Ok((scenario, sha))
+}
+
+/// Refuses a checkpoint written by another scenario (or resolution preset) than `sha`'s.
+fn check_owner(
+    path: &Path,
+    ck: &checkpoint::Checkpoint,
+    scenario_path: &Path,
+    sha: &[u8; 32],
+) -> Result<(), RunError> {
+    if ck.scenario_sha256 == *sha {
+        return Ok(());
+    }
+    Err(RunError::ScenarioMismatch {
+        checkpoint: path.to_path_buf(),
+        scenario: scenario_path.display().to_string(),
+        found: hex(&ck.scenario_sha256),
+        expected: hex(sha),
+    })
+}
+
+/// Runs the scenario at `scenario_path` to its end time.
+pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunError> {
+    let wall = Instant::now();
+    let (scenario, sha) = load_scenario(scenario_path, opts.resolution)?;
     let base = scenario_path.parent().unwrap_or(Path::new("."));
     let setup = scenario.build(scenario_path, base)?;
     let target_summary = setup.target.clone();
@@ -267,14 +315,7 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
         }
         match found {
             Some((path, ck)) => {
-                if ck.scenario_sha256 != sha {
-                    return Err(RunError::ScenarioMismatch {
-                        checkpoint: path,
-                        scenario: scenario_path.display().to_string(),
-                        found: hex(&ck.scenario_sha256),
-                        expected: hex(&sha),
-                    });
-                }
+                check_owner(&path, &ck, scenario_path, &sha)?;
                 // A summary is only written when a run ends (at its end time or earlier, e.g.
                 // on a plateau), so one that ends at this checkpoint's step marks it finished.
                 already_finished =
@@ -601,4 +642,66 @@ fn write_summary(
         source: std::io::Error::other(e.to_string()),
     })?;
     write_atomic(&path, text.as_bytes()).map_err(io_err(&path))
+}
+
+/// What [`export_checkpoint`] wrote.
+#[derive(Debug)]
+pub struct Exported {
+    /// The checkpoint read.
+    pub checkpoint: PathBuf,
+    /// Newer checkpoints of the run folder that were skipped, and why.
+    pub skipped: Vec<(PathBuf, checkpoint::CheckpointError)>,
+    /// Step of the state.
+    pub step: u64,
+    /// Simulated time of the state (s).
+    pub time_s: f64,
+    /// Particles written.
+    pub particles: usize,
+}
+
+/// Writes the particle state of a checkpoint as a snapshot at `to`, in `format`: a look at a
+/// run in progress, or at one that stopped, without running it or touching its folder. `from`
+/// is a checkpoint file or a run folder (its newest valid checkpoint). The checkpoint must
+/// belong to `scenario_path` with `resolution` (as for a resume); the scenario's build names
+/// the materials.
+pub fn export_checkpoint(
+    scenario_path: &Path,
+    resolution: Option<Resolution>,
+    from: &Path,
+    format: SnapshotFormat,
+    to: &Path,
+) -> Result<Exported, RunError> {
+    let (scenario, sha) = load_scenario(scenario_path, resolution)?;
+    let (path, ck, skipped) = if from.is_dir() {
+        let dir = from.join("checkpoints");
+        let (found, skipped) = checkpoint::load_latest(&dir).map_err(io_err(&dir))?;
+        let Some((path, ck)) = found else {
+            let newest = skipped
+                .first()
+                .map(|(p, why)| format!("{}: {why}", p.display()));
+            return Err(RunError::NoCheckpoint { dir, newest });
+        };
+        (path, ck, skipped)
+    } else {
+        let ck = std::fs::read(from)
+            .map_err(checkpoint::CheckpointError::from)
+            .and_then(|b| checkpoint::decode(&b))
+            .map_err(|source| RunError::Checkpoint {
+                path: from.to_path_buf(),
+                source,
+            })?;
+        (from.to_path_buf(), ck, Vec::new())
+    };
+    check_owner(&path, &ck, scenario_path, &sha)?;
+    let base = scenario_path.parent().unwrap_or(Path::new("."));
+    let setup = scenario.build(scenario_path, base)?;
+    let names = material_names(&setup.materials);
+    write_snapshot(to, format, &ck.particles, &names, ck.step, ck.time_s).map_err(io_err(to))?;
+    Ok(Exported {
+        checkpoint: path,
+        skipped,
+        step: ck.step,
+        time_s: ck.time_s,
+        particles: ck.particles.len(),
+    })
 }
