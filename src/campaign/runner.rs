@@ -23,6 +23,7 @@ use super::collect::output_values;
 use super::plan::CampaignDir;
 use super::{CampaignError, keypath, run_dir, run_id, write_atomic};
 use crate::sph::io::out_dir::CHECKPOINT_DIR;
+use crate::sph::io::progress::Progress;
 use crate::sph::run::{RunOptions, run};
 
 /// The run summary the solver writes last.
@@ -273,7 +274,8 @@ pub struct LocalOptions {
     pub threads_per_run: usize,
     /// Run failed runs again.
     pub retry_failed: bool,
-    /// Draw a progress bar, and report each failure, on stderr.
+    /// Report progress and each failure on stderr: a bar on a terminal, otherwise a line per
+    /// finished run.
     pub progress: bool,
 }
 
@@ -319,18 +321,9 @@ pub fn run_local(cd: &CampaignDir, opts: &LocalOptions) -> Result<LocalReport, C
         return Ok(report);
     }
 
-    let bar = if opts.progress {
-        let b = indicatif::ProgressBar::new(queue.len() as u64);
-        if let Ok(style) = indicatif::ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:30}] {pos}/{len} runs this session, ETA {eta_precise}  {msg}",
-        ) {
-            b.set_style(style.progress_chars("=> "));
-        }
-        b.enable_steady_tick(Duration::from_millis(500));
-        b
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
+    // A line per finished run when stderr is a file: runs take minutes.
+    let mut progress = Progress::stderr_every(opts.progress, Duration::ZERO);
+    let mut done_now = 0usize;
 
     let next = AtomicUsize::new(0);
     let stop = AtomicBool::new(false);
@@ -357,20 +350,19 @@ pub fn run_local(cd: &CampaignDir, opts: &LocalOptions) -> Result<LocalReport, C
         drop(tx);
         let mut running = 0usize;
         for ev in rx {
+            let finished = matches!(ev, Event::Done(..));
             match ev {
                 Event::Started => running += 1,
                 Event::Done(index, r) => {
                     running -= 1;
-                    bar.inc(1);
+                    done_now += 1;
                     match r {
                         Ok(Outcome::Finished { resumed, .. }) => {
                             report.finished_now += 1;
                             report.resumed += usize::from(resumed);
                         }
                         Ok(Outcome::Failed(e)) => {
-                            if opts.progress {
-                                bar.suspend(|| eprintln!("run {} failed: {e}", run_id(index)));
-                            }
+                            progress.note(&format!("run {} failed: {e}", run_id(index)));
                             report.failed_now.push((index, e));
                         }
                         // Another process finished or failed it meanwhile.
@@ -382,15 +374,21 @@ pub fn run_local(cd: &CampaignDir, opts: &LocalOptions) -> Result<LocalReport, C
                     }
                 }
             }
-            bar.set_message(format!(
-                "{} of {} done, {running} running, {} failed",
-                report.finished_before + report.finished_now,
-                report.total,
-                report.failed_before + report.failed_now.len()
-            ));
+            if !finished {
+                continue;
+            }
+            progress.update(Some(done_now as f64 / queue.len() as f64), || {
+                format!(
+                    "{done_now}/{} runs this session; {} of {} done, {running} running, {} failed",
+                    queue.len(),
+                    report.finished_before + report.finished_now,
+                    report.total,
+                    report.failed_before + report.failed_now.len()
+                )
+            });
         }
     });
-    bar.finish_and_clear();
+    progress.finish();
     report.failed_now.sort_by_key(|(i, _)| *i);
     match first_error {
         Some(e) => Err(e),

@@ -335,6 +335,8 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
     };
 
     let mut initial_state = None;
+    // One report for the relaxation and the run, so that its clock counts from the start.
+    let mut progress = Progress::stderr(opts.progress);
     let (mut sim, mut next_output, mut phases) = match resumed {
         Some(ck) => {
             let mut config = setup.solver;
@@ -400,15 +402,14 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
                 }
             };
             sim.fixed_velocity = setup.fixed_velocity.clone();
-            let mut relax_progress = Progress::stderr(opts.progress);
             let phases = RunPhases::start(
                 &mut sim,
                 &scenario,
                 target_summary.as_ref(),
                 &opts.out_dir,
-                |t| relax_progress.update(None, || format!("relaxation: t = {t:.4e} s")),
+                |t| progress.update(None, || format!("relaxation: t = {t:.4e} s")),
             );
-            relax_progress.finish();
+            progress = progress.next_phase();
             let mut phases = match phases {
                 Ok(p) => p,
                 Err(e) => {
@@ -434,8 +435,6 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
     };
     let initial = initial_state.unwrap_or_else(|| sim.conserved());
     let start_step = sim.step;
-
-    let mut progress = Progress::stderr(opts.progress);
 
     let ck_steps = scenario.output.checkpoint_every_steps;
     let ck_minutes = scenario.output.checkpoint_every_minutes;

@@ -27,19 +27,21 @@ impl Progress {
     /// Progress on stderr: nothing unless `shown`; a bar on a terminal; otherwise a line every
     /// [`LINE_INTERVAL`].
     pub fn stderr(shown: bool) -> Self {
+        Self::stderr_every(shown, LINE_INTERVAL)
+    }
+
+    /// As [`Progress::stderr`], with lines at most every `every` (zero: one per update, for
+    /// progress that moves in rare events, such as the runs of a campaign).
+    pub fn stderr_every(shown: bool, every: Duration) -> Self {
         if !shown {
             return Self { kind: Kind::Hidden };
         }
         if !std::io::stderr().is_terminal() {
-            return Self::lines(Box::new(std::io::stderr()), LINE_INTERVAL);
+            return Self::lines(Box::new(std::io::stderr()), every);
         }
-        let b = indicatif::ProgressBar::new(1_000_000);
-        if let Ok(style) = indicatif::ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:30}] {percent:>3}% ETA {eta_precise} {msg}",
-        ) {
-            b.set_style(style.progress_chars("=> "));
+        Self {
+            kind: Kind::Bar(new_bar()),
         }
-        Self { kind: Kind::Bar(b) }
     }
 
     /// Plain lines to `out`, at most one per `every` of wall time (the first after `every`).
@@ -92,6 +94,33 @@ impl Progress {
         }
     }
 
+    /// A message of its own, such as a failure: printed above the bar, or as a line at once.
+    /// Nothing when hidden.
+    pub fn note(&mut self, text: &str) {
+        match &mut self.kind {
+            Kind::Hidden => {}
+            Kind::Bar(b) => b.suspend(|| eprintln!("{text}")),
+            Kind::Lines { out, .. } => {
+                let _ = writeln!(out, "{text}");
+            }
+        }
+    }
+
+    /// Ends this phase and starts the next (relaxation, then the run): a new bar on a
+    /// terminal; lines go on with the same elapsed clock, and the next line comes after the
+    /// interval as usual.
+    pub fn next_phase(self) -> Self {
+        let kind = match self.kind {
+            Kind::Hidden => Kind::Hidden,
+            Kind::Bar(b) => {
+                b.finish_and_clear();
+                Kind::Bar(new_bar())
+            }
+            lines @ Kind::Lines { .. } => lines,
+        };
+        Self { kind }
+    }
+
     /// The phase ended normally: the bar is cleared (lines stay as written).
     pub fn finish(&self) {
         if let Kind::Bar(b) = &self.kind {
@@ -105,6 +134,19 @@ impl Progress {
             b.abandon();
         }
     }
+}
+
+/// The terminal bar: fraction done in millionths, elapsed time and ETA; it ticks on its own,
+/// so the clock moves between updates.
+fn new_bar() -> indicatif::ProgressBar {
+    let b = indicatif::ProgressBar::new(1_000_000);
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{elapsed_precise} [{bar:30}] {percent:>3}% ETA {eta_precise} {msg}",
+    ) {
+        b.set_style(style.progress_chars("=> "));
+    }
+    b.enable_steady_tick(Duration::from_millis(500));
+    b
 }
 
 #[cfg(test)]
@@ -154,5 +196,23 @@ mod tests {
         assert!(sink.text().is_empty());
         let mut hidden = Progress::stderr(false);
         hidden.update(Some(0.5), || unreachable!("formatted while hidden"));
+        hidden.note("not shown");
+    }
+
+    #[test]
+    fn the_next_phase_keeps_the_clock_and_notes_are_written_at_once() {
+        let sink = Shared::default();
+        let p = Progress::lines(Box::new(sink.clone()), Duration::from_millis(1100));
+        std::thread::sleep(Duration::from_millis(1150));
+        let mut p = p.next_phase();
+        p.note("run 3 failed");
+        p.update(Some(0.1), || "t = 2 s".into());
+        let text = sink.text();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(
+            lines,
+            ["run 3 failed", "[00:00:01]  10.0 % t = 2 s"],
+            "{text}"
+        );
     }
 }
