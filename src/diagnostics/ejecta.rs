@@ -8,8 +8,9 @@
 //! condition keeps out material that is faster than escape but heading into the target, where
 //! it will stop: in impact runs, surface particles pulled back at 0.1–0.2 m/s by the tension
 //! limit in the late stage (docs/diagnostics.md §2). Because the bound set defines Φ, x_cm and
-//! v_cm, the split is iterated from "everything bound" until it no longer changes. The local escape speed is v_esc = √(−2Φ) and the asymptotic speed of an escaping
-//! particle v_∞ = √(|v − v_cm|² − v_esc²).
+//! v_cm, the split is iterated from "everything bound" until it no longer changes. The local
+//! escape speed is v_esc = √(−2Φ) and the asymptotic speed of an escaping particle
+//! v_∞ = √(|v − v_cm|² − v_esc²).
 
 use super::{DiagnosticsError, check_len, check_value, dot};
 use crate::sph::gravity::{G_SI, GravitySettings, Octree};

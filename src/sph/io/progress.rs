@@ -209,10 +209,11 @@ mod tests {
         p.update(Some(0.1), || "t = 2 s".into());
         let text = sink.text();
         let lines: Vec<&str> = text.lines().collect();
-        assert_eq!(
-            lines,
-            ["run 3 failed", "[00:00:01]  10.0 % t = 2 s"],
-            "{text}"
-        );
+        assert_eq!(lines.len(), 2, "{text}");
+        assert_eq!(lines[0], "run 3 failed");
+        assert!(lines[1].ends_with("]  10.0 % t = 2 s"), "{text}");
+        // The clock went on from the first phase's start (≥ 1 s), it did not restart at 0.
+        let secs: u64 = lines[1][7..9].parse().unwrap();
+        assert!(lines[1].starts_with("[00:00:") && secs >= 1, "{text}");
     }
 }
