@@ -409,10 +409,10 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
                 &opts.out_dir,
                 |t| progress.update(None, || format!("relaxation: t = {t:.4e} s")),
             );
-            progress = progress.next_phase();
             let mut phases = match phases {
                 Ok(p) => p,
                 Err(e) => {
+                    progress.abandon();
                     out.snapshot(&sim, 0)?;
                     return Err(e.into());
                 }
@@ -424,6 +424,7 @@ pub fn run(scenario_path: &Path, opts: &RunOptions) -> Result<RunReport, RunErro
                 let snapshot = out.snapshot(&sim, 0)?;
                 return Err(RunError::Solver { source, snapshot });
             }
+            progress = progress.next_phase();
             write_atomic(&out.log, format!("{LOG_HEADER}\n").as_bytes())
                 .map_err(io_err(&out.log))?;
             out.append_log(&log_row(&sim, None))?;
