@@ -364,6 +364,15 @@ mod tests {
         (x, v, m)
     }
 
+    /// The point-mass split with G = 1.
+    fn point_mass_g1() -> EscapeSettings {
+        EscapeSettings {
+            potential: PotentialModel::PointMass,
+            g: 1.0,
+            max_iterations: 10,
+        }
+    }
+
     #[test]
     fn point_mass_split_matches_analytic_escape_speed() {
         // G = 1; M = number of ball particles; at r = 100 the escape speed is √(2M/100).
@@ -379,11 +388,7 @@ mod tests {
             velocity_ms: &v,
             mass_kg: &m,
         };
-        let s = EscapeSettings {
-            potential: PotentialModel::PointMass,
-            g: 1.0,
-            max_iterations: 10,
-        };
+        let s = point_mass_g1();
         let c = classify(&p, &s).unwrap();
         let n = x0.len();
         assert!(c.escaping[n] && !c.escaping[n + 1]);
@@ -414,11 +419,7 @@ mod tests {
             velocity_ms: &v,
             mass_kg: &m,
         };
-        let s = EscapeSettings {
-            potential: PotentialModel::PointMass,
-            g: 1.0,
-            max_iterations: 10,
-        };
+        let s = point_mass_g1();
         let c = classify(&p, &s).unwrap();
         let n = x0.len();
         assert_eq!(&c.escaping[n..], &[true, false, true]);
@@ -461,11 +462,7 @@ mod tests {
             velocity_ms: &v,
             mass_kg: &m,
         };
-        let s = EscapeSettings {
-            potential: PotentialModel::PointMass,
-            g: 1.0,
-            max_iterations: 10,
-        };
+        let s = point_mass_g1();
         let c = classify(&p, &s).unwrap();
         assert!(c.escaping[x0.len()]);
         assert!(c.iterations >= 2);
@@ -484,11 +481,7 @@ mod tests {
             velocity_ms: &v,
             mass_kg: &m,
         };
-        let s = EscapeSettings {
-            potential: PotentialModel::PointMass,
-            g: 1.0,
-            max_iterations: 10,
-        };
+        let s = point_mass_g1();
         let c = classify(&p, &s).unwrap();
         assert_eq!(displaced_mass_kg(&p, &c, &x0, 1.0).unwrap(), 1.0);
         assert!(displaced_mass_kg(&p, &c, &x0[1..], 1.0).is_err());
