@@ -350,7 +350,6 @@ pub fn run_local(cd: &CampaignDir, opts: &LocalOptions) -> Result<LocalReport, C
         drop(tx);
         let mut running = 0usize;
         for ev in rx {
-            let finished = matches!(ev, Event::Done(..));
             match ev {
                 Event::Started => running += 1,
                 Event::Done(index, r) => {
@@ -372,20 +371,19 @@ pub fn run_local(cd: &CampaignDir, opts: &LocalOptions) -> Result<LocalReport, C
                             first_error.get_or_insert(e);
                         }
                     }
+                    // Only on a finished run: in line mode every update is a line.
+                    progress.update(Some(done_now as f64 / queue.len() as f64), || {
+                        format!(
+                            "{done_now}/{} runs this session; {} of {} done, {running} running, \
+                             {} failed",
+                            queue.len(),
+                            report.finished_before + report.finished_now,
+                            report.total,
+                            report.failed_before + report.failed_now.len()
+                        )
+                    });
                 }
             }
-            if !finished {
-                continue;
-            }
-            progress.update(Some(done_now as f64 / queue.len() as f64), || {
-                format!(
-                    "{done_now}/{} runs this session; {} of {} done, {running} running, {} failed",
-                    queue.len(),
-                    report.finished_before + report.finished_now,
-                    report.total,
-                    report.failed_before + report.failed_now.len()
-                )
-            });
         }
     });
     progress.finish();

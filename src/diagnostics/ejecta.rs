@@ -364,6 +364,14 @@ mod tests {
         (x, v, m)
     }
 
+    fn view<'a>(x: &'a [[f64; 3]], v: &'a [[f64; 3]], m: &'a [f64]) -> ParticleView<'a> {
+        ParticleView {
+            position_m: x,
+            velocity_ms: v,
+            mass_kg: m,
+        }
+    }
+
     /// The point-mass split with G = 1.
     fn point_mass_g1() -> EscapeSettings {
         EscapeSettings {
@@ -383,11 +391,7 @@ mod tests {
             ([100.0, 0.0, 0.0], [1.01 * v_esc, 0.0, 0.0]),
             ([100.0, 0.0, 0.0], [0.0, 0.99 * v_esc, 0.0]),
         ]);
-        let p = ParticleView {
-            position_m: &x,
-            velocity_ms: &v,
-            mass_kg: &m,
-        };
+        let p = view(&x, &v, &m);
         let s = point_mass_g1();
         let c = classify(&p, &s).unwrap();
         let n = x0.len();
@@ -414,11 +418,7 @@ mod tests {
             ([0.0, 0.0, 4.5], [0.0, 0.0, -3.0 * v_esc]),
             ([0.0, 0.0, -4.5], [1.0 * v_esc, 0.0, -2.0 * v_esc]),
         ]);
-        let p = ParticleView {
-            position_m: &x,
-            velocity_ms: &v,
-            mass_kg: &m,
-        };
+        let p = view(&x, &v, &m);
         let s = point_mass_g1();
         let c = classify(&p, &s).unwrap();
         let n = x0.len();
@@ -432,11 +432,7 @@ mod tests {
         let mass: f64 = m0.iter().sum();
         let v_esc = (2.0 * mass / 100.0).sqrt();
         let (x, v, m) = ball_with(&[([0.0, 0.0, 100.0], [0.0, 0.0, 1.02 * v_esc])]);
-        let p = ParticleView {
-            position_m: &x,
-            velocity_ms: &v,
-            mass_kg: &m,
-        };
+        let p = view(&x, &v, &m);
         let s = EscapeSettings {
             g: 1.0,
             ..EscapeSettings::default()
@@ -457,11 +453,7 @@ mod tests {
         x.push([50.0, 0.0, 0.0]);
         v.push([300.0, 0.0, 0.0]);
         m.push(1.0);
-        let p = ParticleView {
-            position_m: &x,
-            velocity_ms: &v,
-            mass_kg: &m,
-        };
+        let p = view(&x, &v, &m);
         let s = point_mass_g1();
         let c = classify(&p, &s).unwrap();
         assert!(c.escaping[x0.len()]);
@@ -476,22 +468,14 @@ mod tests {
         let mut x = x0.clone();
         x[0][0] += 1.5;
         x[1][1] += 0.5;
-        let p = ParticleView {
-            position_m: &x,
-            velocity_ms: &v,
-            mass_kg: &m,
-        };
+        let p = view(&x, &v, &m);
         let s = point_mass_g1();
         let c = classify(&p, &s).unwrap();
         assert_eq!(displaced_mass_kg(&p, &c, &x0, 1.0).unwrap(), 1.0);
         assert!(displaced_mass_kg(&p, &c, &x0[1..], 1.0).is_err());
         // Relative to the body: a rigid translation displaces nothing.
         let moved: Vec<[f64; 3]> = x.iter().map(|q| [q[0] + 5.0, q[1], q[2] - 3.0]).collect();
-        let p = ParticleView {
-            position_m: &moved,
-            velocity_ms: &v,
-            mass_kg: &m,
-        };
+        let p = view(&moved, &v, &m);
         assert_eq!(displaced_mass_kg(&p, &c, &x0, 1.0).unwrap(), 1.0);
         let spacing = mean_spacing_m(&[8.0, 8.0], &[1.0, 1.0]).unwrap();
         assert!((spacing - 2.0).abs() < 1e-12);
@@ -502,22 +486,14 @@ mod tests {
         let x = vec![[0.0; 3]; 2];
         let v = vec![[0.0; 3]; 1];
         let m = vec![1.0; 2];
-        let p = ParticleView {
-            position_m: &x,
-            velocity_ms: &v,
-            mass_kg: &m,
-        };
+        let p = view(&x, &v, &m);
         assert!(matches!(
             classify(&p, &EscapeSettings::default()),
             Err(DiagnosticsError::LengthMismatch { .. })
         ));
         let v = vec![[0.0; 3]; 2];
         let m = vec![1.0, -1.0];
-        let p = ParticleView {
-            position_m: &x,
-            velocity_ms: &v,
-            mass_kg: &m,
-        };
+        let p = view(&x, &v, &m);
         assert!(classify(&p, &EscapeSettings::default()).is_err());
     }
 }
