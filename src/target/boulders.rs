@@ -27,7 +27,7 @@ use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 
 use super::ellipsoid::{Ellipsoid, Lattice};
-use super::{BoulderFreeZone, TargetError};
+use super::{BoulderFreeZone, FineBoulders, TargetError, TargetSpec};
 
 /// The particles boulders are packed into: each stands for a volume, counted in units of the
 /// cube of a unit spacing s (the coarsest spacing of the target).
@@ -149,6 +149,8 @@ pub struct Packing {
     pub volume_fraction: f64,
     /// Boulders drawn but dropped because no room was found.
     pub dropped: usize,
+    /// With a fine zone, the boulder volume fraction inside it.
+    pub fine_zone_fraction: Option<f64>,
 }
 
 /// Uniform grid of boulder centres for overlap queries; the cell is D_max, so overlapping
@@ -186,18 +188,194 @@ impl CentreGrid {
     }
 }
 
-/// Packs boulders into the ellipsoid filled with `cells` until `fraction` (0–0.5) of its volume
-/// belongs to boulders (see the module docs), none intersecting `free_zone`. Deterministic for
-/// a given `seed`.
-pub fn pack(
-    e: &Ellipsoid,
-    cells: &dyn Cells,
-    sfd: &BoulderSfd,
-    fraction: f64,
-    seed: u64,
+/// Volume share of the diameters below `d_split` in a truncated power law N(>D) ∝ D^{−q} on
+/// [`d_lo`, `d_hi`]: its volume density is ∝ D^{2−q}, so the share is
+/// (d_split^{3−q} − d_lo^{3−q}) / (d_hi^{3−q} − d_lo^{3−q}) (logarithms at q = 3).
+pub(crate) fn volume_share_below(q: f64, d_lo: f64, d_split: f64, d_hi: f64) -> f64 {
+    let k = 3.0 - q;
+    let integral = |b: f64| {
+        if k.abs() < 1e-9 {
+            (b / d_lo).ln()
+        } else {
+            b.powf(k) - d_lo.powf(k)
+        }
+    };
+    integral(d_split) / integral(d_hi)
+}
+
+/// Where one packing pass puts its boulders.
+#[derive(Clone, Copy)]
+enum Region<'a> {
+    /// Anywhere in the ellipsoid. A centre inside the fine zone is kept with probability
+    /// `keep` (the share of the volume left to the boulders the coarse spacing resolves).
+    Body {
+        fine: Option<(&'a FineBoulders, f64)>,
+    },
+    /// Wholly inside the fine zone.
+    Fine(&'a FineBoulders),
+}
+
+/// What one pass packs towards, in volumes of s³ (see the module docs).
+struct Goal {
+    /// Nominal volume of the diameters drawn for the sorted first list (m³).
+    nominal_m3: f64,
+    /// Volume to reach.
+    target: f64,
+    /// The pass is done once it is within this of `target`.
+    half_min: f64,
+    /// Volume already counted towards `target`.
+    counted: f64,
+    /// The requested fraction and the volume it is of, for the error of a jammed packing.
+    fraction_of: (f64, f64),
+}
+
+/// The state of a packing: the boulders so far, which particles they own, and the generator.
+struct Packer<'a> {
+    e: &'a Ellipsoid,
+    cells: &'a dyn Cells,
     max_attempts: usize,
-    free_zone: Option<&BoulderFreeZone>,
-) -> Result<Packing, TargetError> {
+    free_zone: Option<&'a BoulderFreeZone>,
+    rng: StdRng,
+    owner: Vec<Option<u32>>,
+    boulders: Vec<Boulder>,
+    grid: CentreGrid,
+    /// Volume owned by all boulders (s³).
+    owned: f64,
+    dropped: usize,
+}
+
+fn distance2_m2(a: [f64; 3], b: [f64; 3]) -> f64 {
+    (0..3).map(|k| (a[k] - b[k]).powi(2)).sum()
+}
+
+impl Packer<'_> {
+    /// Tries to place one boulder of diameter `d` in `region`. `counted` is the volume the pass
+    /// has reached towards its `target`; both grow by the boulder's volume when it is placed.
+    fn place(&mut self, d: f64, region: Region, target: f64, counted: &mut f64) -> Outcome {
+        let [a, b, c] = self.e.semi_axes_m;
+        for _ in 0..self.max_attempts {
+            let x = match region {
+                Region::Body { .. } => [
+                    self.rng.random_range(-a..=a),
+                    self.rng.random_range(-b..=b),
+                    self.rng.random_range(-c..=c),
+                ],
+                Region::Fine(z) => {
+                    let r = z.radius_m;
+                    z.centre_m.map(|c| c + self.rng.random_range(-r..=r))
+                }
+            };
+            if !self.e.contains(x) || self.grid.overlaps(&self.boulders, x, d) {
+                continue;
+            }
+            match region {
+                Region::Body {
+                    fine: Some((z, keep)),
+                } if distance2_m2(x, z.centre_m) < z.radius_m.powi(2) => {
+                    if self.rng.random::<f64>() >= keep {
+                        continue;
+                    }
+                }
+                Region::Fine(z) if distance2_m2(x, z.centre_m) > (z.radius_m - 0.5 * d).powi(2) => {
+                    continue;
+                }
+                _ => {}
+            }
+            if let Some(z) = self.free_zone
+                && distance2_m2(x, z.centre_m) < (z.radius_m + 0.5 * d).powi(2)
+            {
+                continue;
+            }
+            let members = self.cells.points_in_sphere(x, 0.5 * d);
+            if members.is_empty() {
+                continue;
+            }
+            let volume: f64 = members.iter().map(|&p| self.cells.weight(p)).sum();
+            if volume > 2.0 * (target - *counted).max(0.0) {
+                return Outcome::TooBig;
+            }
+            let id = self.boulders.len() as u32;
+            for p in members {
+                self.owner[p] = Some(id);
+            }
+            self.owned += volume;
+            *counted += volume;
+            let key = self.grid.key(x);
+            self.grid
+                .cells
+                .entry(key)
+                .or_default()
+                .push(self.boulders.len());
+            self.boulders.push(Boulder {
+                centre_m: x,
+                diameter_m: d,
+            });
+            return Outcome::Placed;
+        }
+        Outcome::NoRoom
+    }
+
+    /// One pass: draws diameters from `sfd` until their nominal volume reaches the goal's,
+    /// places them largest first, then tops up in draw order until the goal is met.
+    fn fill(&mut self, sfd: &BoulderSfd, region: Region, goal: Goal) -> Result<(), TargetError> {
+        let Goal {
+            nominal_m3,
+            target,
+            half_min,
+            mut counted,
+            fraction_of: (fraction, of),
+        } = goal;
+        if target <= 0.0 {
+            return Ok(());
+        }
+        let done = |counted: f64| counted + half_min >= target;
+        let mut first: Vec<f64> = Vec::new();
+        let mut vol = 0.0;
+        while vol < nominal_m3 {
+            let d = sfd.diameter_m(self.rng.random::<f64>());
+            vol += std::f64::consts::PI / 6.0 * d.powi(3);
+            first.push(d);
+        }
+        first.sort_by(|x, y| y.total_cmp(x));
+        for d in first {
+            if done(counted) {
+                break;
+            }
+            if self.place(d, region, target, &mut counted) == Outcome::NoRoom {
+                self.dropped += 1;
+            }
+        }
+        let (mut consecutive, mut draws) = (0, 0usize);
+        while !done(counted) {
+            draws += 1;
+            let d = sfd.diameter_m(self.rng.random::<f64>());
+            let outcome = self.place(d, region, target, &mut counted);
+            if outcome == Outcome::NoRoom {
+                self.dropped += 1;
+                consecutive += 1;
+            } else if outcome == Outcome::Placed {
+                consecutive = 0;
+            }
+            if consecutive >= MAX_CONSECUTIVE_FAILURES || draws > MAX_TOP_UP_DRAWS {
+                return Err(TargetError::FractionUnreachable {
+                    requested: fraction,
+                    achieved: counted / of,
+                    attempts: self.max_attempts,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Packs boulders into the ellipsoid filled with `cells` until `spec.boulder_volume_fraction`
+/// (0–0.5) of its volume belongs to boulders (see the module docs), none intersecting
+/// `spec.boulder_free_zone`. With `spec.fine_boulders`, the fine zone also gets the boulders
+/// from its `d_min_m` up to the SFD's D_min, at the same local fraction (see [`FineBoulders`]).
+/// Deterministic for a given `spec.seed`.
+pub fn pack(e: &Ellipsoid, cells: &dyn Cells, spec: &TargetSpec) -> Result<Packing, TargetError> {
+    let sfd = &spec.sfd;
+    let fraction = spec.boulder_volume_fraction;
     sfd.validate()?;
     if !(fraction.is_finite() && (0.0..=0.5).contains(&fraction)) {
         return Err(TargetError::Invalid {
@@ -206,7 +384,7 @@ pub fn pack(
             requirement: "must be in [0, 0.5]",
         });
     }
-    if max_attempts == 0 {
+    if spec.max_attempts_per_boulder == 0 {
         return Err(TargetError::Invalid {
             key: "max_attempts_per_boulder",
             value: 0.0,
@@ -214,110 +392,96 @@ pub fn pack(
         });
     }
     let n = cells.particle_count();
-    let mut owner: Vec<Option<u32>> = vec![None; n];
-    let mut boulders: Vec<Boulder> = Vec::new();
-    let mut grid = CentreGrid {
-        cell_m: sfd.d_max_m,
-        cells: HashMap::new(),
+    let mut packer = Packer {
+        e,
+        cells,
+        max_attempts: spec.max_attempts_per_boulder,
+        free_zone: spec.boulder_free_zone.as_ref(),
+        rng: StdRng::seed_from_u64(spec.seed),
+        owner: vec![None; n],
+        boulders: Vec::new(),
+        grid: CentreGrid {
+            cell_m: sfd.d_max_m,
+            cells: HashMap::new(),
+        },
+        owned: 0.0,
+        dropped: 0,
     };
+    let s3 = cells.unit_spacing_m().powi(3);
     // Volumes in units of s³; on a lattice these are whole numbers, summed exactly.
     let total: f64 = (0..n).map(|i| cells.weight(i)).sum();
-    let target = (fraction * total).round();
-    let mut owned = 0.0;
-    let mut dropped = 0usize;
-    let mut rng = StdRng::seed_from_u64(seed);
-    let [a, b, c] = e.semi_axes_m;
+    let zone_volume = |z: &FineBoulders| -> f64 {
+        let inside = cells.points_in_sphere(z.centre_m, z.radius_m);
+        inside.iter().map(|&p| cells.weight(p)).sum()
+    };
+    // The fine zone's share of boulders below D_min, left out of the first pass there.
+    let fine = spec
+        .fine_boulders
+        .as_ref()
+        .filter(|_| fraction > 0.0)
+        .map(|z| {
+            let share =
+                volume_share_below(sfd.cumulative_exponent, z.d_min_m, sfd.d_min_m, sfd.d_max_m);
+            (z, share, zone_volume(z))
+        });
+    let small_in_zone = fine.map_or(0.0, |(_, share, v)| fraction * share * v);
 
     // A boulder may not overshoot the target by more than the shortfall it fills, and
     // placement is done once the shortfall is below half a D_min boulder: the achieved
-    // fraction then lies within half a smallest boulder of the request.
-    let half_min =
-        (0.5 * std::f64::consts::PI / 6.0 * (sfd.d_min_m / cells.unit_spacing_m()).powi(3)).floor();
-    let done = |owned: f64| owned + half_min >= target;
-
-    // Tries to place one boulder of diameter d.
-    let mut place = |d: f64, rng: &mut StdRng, owned: &mut f64| -> Outcome {
-        for _ in 0..max_attempts {
-            let x = [
-                rng.random_range(-a..=a),
-                rng.random_range(-b..=b),
-                rng.random_range(-c..=c),
-            ];
-            if !e.contains(x) || grid.overlaps(&boulders, x, d) {
-                continue;
-            }
-            if let Some(z) = free_zone {
-                let r2: f64 = (0..3).map(|k| (x[k] - z.centre_m[k]).powi(2)).sum();
-                if r2 < (z.radius_m + 0.5 * d).powi(2) {
-                    continue;
-                }
-            }
-            let members = cells.points_in_sphere(x, 0.5 * d);
-            if members.is_empty() {
-                continue;
-            }
-            let volume: f64 = members.iter().map(|&p| cells.weight(p)).sum();
-            if volume > 2.0 * (target - *owned).max(0.0) {
-                return Outcome::TooBig;
-            }
-            let id = boulders.len() as u32;
-            for p in members {
-                owner[p] = Some(id);
-            }
-            *owned += volume;
-            let key = grid.key(x);
-            grid.cells.entry(key).or_default().push(boulders.len());
-            boulders.push(Boulder {
-                centre_m: x,
-                diameter_m: d,
-            });
-            return Outcome::Placed;
-        }
-        Outcome::NoRoom
+    // fraction then lies within that of the request (plus, with a fine zone, the scatter of
+    // the coarse boulders' volume inside it).
+    let half_boulder =
+        |d_m: f64| 0.5 * std::f64::consts::PI / 6.0 * (d_m / cells.unit_spacing_m()).powi(3);
+    let body = Goal {
+        nominal_m3: fraction * total * s3 - small_in_zone * s3,
+        target: (fraction * total - small_in_zone).round(),
+        half_min: half_boulder(sfd.d_min_m).floor(),
+        counted: 0.0,
+        fraction_of: (fraction, total),
     };
-
-    if target > 0.0 {
-        let nominal_target = fraction * total * cells.unit_spacing_m().powi(3);
-        let mut first: Vec<f64> = Vec::new();
-        let mut vol = 0.0;
-        while vol < nominal_target {
-            let d = sfd.diameter_m(rng.random::<f64>());
-            vol += std::f64::consts::PI / 6.0 * d.powi(3);
-            first.push(d);
-        }
-        first.sort_by(|x, y| y.total_cmp(x));
-        for d in first {
-            if done(owned) {
-                break;
-            }
-            if place(d, &mut rng, &mut owned) == Outcome::NoRoom {
-                dropped += 1;
-            }
-        }
-        let (mut consecutive, mut draws) = (0, 0usize);
-        while !done(owned) {
-            draws += 1;
-            let outcome = place(sfd.diameter_m(rng.random::<f64>()), &mut rng, &mut owned);
-            if outcome == Outcome::NoRoom {
-                dropped += 1;
-                consecutive += 1;
-            } else if outcome == Outcome::Placed {
-                consecutive = 0;
-            }
-            if consecutive >= MAX_CONSECUTIVE_FAILURES || draws > MAX_TOP_UP_DRAWS {
-                return Err(TargetError::FractionUnreachable {
-                    requested: fraction,
-                    achieved: owned / total,
-                    attempts: max_attempts,
-                });
-            }
-        }
+    let keep = fine.map(|(z, share, _)| (z, 1.0 - share));
+    packer.fill(sfd, Region::Body { fine: keep }, body)?;
+    let mut fine_zone_fraction = None;
+    if let Some((z, _, v)) = fine {
+        let inside = cells.points_in_sphere(z.centre_m, z.radius_m);
+        let owned_inside = |packer: &Packer| -> f64 {
+            inside
+                .iter()
+                .filter(|&&p| packer.owner[p].is_some())
+                .map(|&p| cells.weight(p))
+                .sum()
+        };
+        // The zone up to the fraction with the boulders below D_min. No floor on the half
+        // boulder: it is far below a unit cell.
+        let small = BoulderSfd {
+            cumulative_exponent: sfd.cumulative_exponent,
+            d_min_m: z.d_min_m,
+            d_max_m: sfd.d_min_m,
+        };
+        let goal = Goal {
+            nominal_m3: small_in_zone * s3,
+            target: fraction * v,
+            half_min: half_boulder(z.d_min_m),
+            counted: owned_inside(&packer),
+            fraction_of: (fraction, v),
+        };
+        packer.fill(&small, Region::Fine(z), goal)?;
+        fine_zone_fraction = Some(if v > 0.0 {
+            owned_inside(&packer) / v
+        } else {
+            0.0
+        });
     }
     Ok(Packing {
-        boulders,
-        owner,
-        volume_fraction: if total > 0.0 { owned / total } else { 0.0 },
-        dropped,
+        volume_fraction: if total > 0.0 {
+            packer.owned / total
+        } else {
+            0.0
+        },
+        boulders: packer.boulders,
+        owner: packer.owner,
+        dropped: packer.dropped,
+        fine_zone_fraction,
     })
 }
 

@@ -70,6 +70,9 @@ pub enum TargetError {
         /// Attempts per boulder.
         attempts: usize,
     },
+    /// A fine-boulder zone is invalid or not resolved.
+    #[error("target `fine_boulders`: {0}")]
+    FineBoulders(String),
     /// The spec file cannot be read or parsed.
     #[error("target spec {path}: {message}")]
     Spec {
@@ -110,6 +113,9 @@ pub struct TargetSpec {
     /// Graded resolution about the impact point (none by default: a uniform lattice).
     #[serde(default)]
     pub grading: Option<Grading>,
+    /// A sphere of a graded target with boulders below the SFD's D_min (none by default).
+    #[serde(default)]
+    pub fine_boulders: Option<FineBoulders>,
 }
 
 /// A sphere kept free of boulders (`[initial.target.boulder_free_zone]`).
@@ -125,6 +131,27 @@ pub struct BoulderFreeZone {
     pub centre_m: [f64; 3],
     /// Radius (m).
     pub radius_m: f64,
+}
+
+/// `[initial.target.fine_boulders]`: a sphere, about the impact point of a graded target,
+/// where the SFD reaches down to `d_min_m`, below the D_min that the far-field spacing resolves.
+///
+/// The local boulder population follows one SFD everywhere, truncated where the spacing can no
+/// longer resolve it: inside the zone the boulders of D_min–D_max are thinned by the volume
+/// share of d_min–D_min in the whole d_min–D_max law, and boulders of d_min–D_min, lying wholly
+/// inside the zone, fill it to the requested fraction. The fraction is then the same inside the
+/// zone and out, and near the impact the sizes reach down to the crater's scale, as in
+/// Raducan et al. (2024), whose boulders start at 2.5 m. Needs `grading`, whose spacing at the
+/// zone's edge must resolve d_min by `min_boulder_spacings`.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct FineBoulders {
+    /// Centre of the sphere (m), in the target's frame.
+    pub centre_m: [f64; 3],
+    /// Radius (m), at least the SFD's D_min.
+    pub radius_m: f64,
+    /// Smallest boulder diameter inside the zone (m), below the SFD's D_min.
+    pub d_min_m: f64,
 }
 
 /// File layout of `data/dimorphos.toml`: the spec under `[target]`.
@@ -209,7 +236,62 @@ impl TargetSpec {
                 });
             }
         }
-        self.sfd.validate()
+        self.sfd.validate()?;
+        if let Some(z) = &self.fine_boulders {
+            self.validate_fine_boulders(z)?;
+        }
+        Ok(())
+    }
+
+    /// Checks a fine-boulder zone against the SFD and the grading (which it needs).
+    fn validate_fine_boulders(&self, z: &FineBoulders) -> Result<(), TargetError> {
+        let fail = |message: String| Err(TargetError::FineBoulders(message));
+        if z.centre_m.iter().any(|c| !c.is_finite()) {
+            return fail(format!("centre_m = {:?} must be finite", z.centre_m));
+        }
+        if !(z.d_min_m.is_finite() && z.d_min_m > 0.0 && z.d_min_m < self.sfd.d_min_m) {
+            return fail(format!(
+                "d_min_m = {} must be > 0 and below sfd.d_min_m = {}",
+                z.d_min_m, self.sfd.d_min_m
+            ));
+        }
+        if !(z.radius_m.is_finite() && z.radius_m >= self.sfd.d_min_m) {
+            return fail(format!(
+                "radius_m = {} must be at least sfd.d_min_m = {} (the zone must hold its largest \
+                 boulders)",
+                z.radius_m, self.sfd.d_min_m
+            ));
+        }
+        let Some(g) = &self.grading else {
+            return fail(
+                "needs [initial.target.grading]: on a uniform lattice the SFD's d_min_m is the \
+                 resolved limit everywhere"
+                    .into(),
+            );
+        };
+        let far = Lattice::spacing_for(
+            &Ellipsoid {
+                semi_axes_m: self.semi_axes_m,
+            },
+            self.particle_count,
+        )?;
+        let r = (0..3)
+            .map(|k| (z.centre_m[k] - g.centre_m[k]).powi(2))
+            .sum::<f64>()
+            .sqrt()
+            + z.radius_m;
+        let spacing = g.spacing_at(r, far);
+        if z.d_min_m < self.min_boulder_spacings * spacing {
+            return fail(format!(
+                "boulders of d_min_m = {} m span only {:.2} spacings at the zone's edge (s = \
+                 {spacing:.3} m, {r:.2} m from the grading centre); at least {} are required: \
+                 shrink radius_m or raise d_min_m",
+                z.d_min_m,
+                z.d_min_m / spacing,
+                self.min_boulder_spacings
+            ));
+        }
+        Ok(())
     }
 
     /// Analytic bulk density ρ_B = ρ_g[(1 − φ_b) f + (1 − φ_m)(1 − f)] (kg/m³) at fraction f.
@@ -246,6 +328,8 @@ pub struct Target {
     pub analytic_volume_m3: f64,
     /// Achieved boulder volume fraction (volume of the boulder particles / all).
     pub boulder_volume_fraction: f64,
+    /// With `fine_boulders`, the achieved fraction inside the zone.
+    pub fine_zone_boulder_fraction: Option<f64>,
     /// Exact mass: the sum of the particle masses (kg).
     pub mass_kg: f64,
     /// Exact bulk density: mass / discrete volume (kg/m³).
@@ -282,17 +366,7 @@ pub fn build(spec: &TargetSpec) -> Result<Target, TargetError> {
             required: spec.min_boulder_spacings,
         });
     }
-    let pack_into = |cells: &dyn boulders::Cells| {
-        pack(
-            &e,
-            cells,
-            &spec.sfd,
-            spec.boulder_volume_fraction,
-            spec.seed,
-            spec.max_attempts_per_boulder,
-            spec.boulder_free_zone.as_ref(),
-        )
-    };
+    let pack_into = |cells: &dyn boulders::Cells| pack(&e, cells, spec);
     let (filled, finest_spacing_m) = match &spec.grading {
         Some(g) => {
             // The packing draws from its own generator on the target's seed, as on the lattice.
@@ -349,6 +423,7 @@ pub fn build(spec: &TargetSpec) -> Result<Target, TargetError> {
         volume_m3,
         analytic_volume_m3: e.volume_m3(),
         boulder_volume_fraction: filled.packing.volume_fraction,
+        fine_zone_boulder_fraction: filled.packing.fine_zone_fraction,
         mass_kg,
         bulk_density_kgm3: mass_kg / volume_m3,
         analytic_bulk_density_kgm3: analytic_rho,
@@ -360,6 +435,8 @@ pub fn build(spec: &TargetSpec) -> Result<Target, TargetError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::rngs::StdRng;
+    use rand::{RngExt, SeedableRng};
 
     /// A 60 × 56 × 40 m ellipsoid at s ≈ 0.6 m with boulders of 2.5–8 m (q = 2.5).
     fn small(fraction: f64, seed: u64) -> TargetSpec {
@@ -380,6 +457,7 @@ mod tests {
             min_boulder_spacings: 3.0,
             boulder_free_zone: None,
             grading: None,
+            fine_boulders: None,
         }
     }
 
@@ -588,6 +666,105 @@ mod tests {
         // The coarsest spacing must resolve D_min, as on the lattice.
         spec.sfd.d_min_m = 2.5;
         assert!(matches!(build(&spec), Err(TargetError::Unresolved { .. })));
+    }
+
+    /// `small(0.3, seed)` at 20 000 particles (s ≈ 1.5 m), graded about the centre (s0 = 0.5 m,
+    /// r0 = 2.5 m), with the SFD at 5–8 m and a fine zone of 5 m radius down to 3 m.
+    fn with_fine_zone(seed: u64) -> TargetSpec {
+        let mut spec = small(0.3, seed);
+        spec.particle_count = 20_000;
+        spec.sfd.d_min_m = 5.0;
+        spec.grading = Some(Grading {
+            centre_m: [0.0; 3],
+            spacing_m: 0.5,
+            core_radius_m: 2.5,
+        });
+        spec.fine_boulders = Some(FineBoulders {
+            centre_m: [0.0; 3],
+            radius_m: 5.0,
+            d_min_m: 3.0,
+        });
+        spec
+    }
+
+    #[test]
+    fn a_fine_zone_holds_the_small_boulders_at_the_requested_fraction() {
+        let spec = with_fine_zone(2);
+        let z = spec.fine_boulders.unwrap();
+        let t = build(&spec).unwrap();
+        let small: Vec<&Boulder> = t.boulders.iter().filter(|b| b.diameter_m < 5.0).collect();
+        assert!(!small.is_empty(), "no boulder below D_min");
+        for b in &small {
+            assert!(b.diameter_m >= 3.0);
+            let r = (0..3).map(|k| b.centre_m[k].powi(2)).sum::<f64>().sqrt();
+            assert!(
+                r + 0.5 * b.diameter_m <= z.radius_m,
+                "{b:?} leaves the zone"
+            );
+        }
+        // The zone is filled to within half a 3 m boulder of the fraction (unless the coarse
+        // boulders inside already exceed it), the whole target to within the zone's scatter.
+        let zone_volume = std::f64::consts::PI * 4.0 / 3.0 * 125.0;
+        let half_small = 0.5 * std::f64::consts::PI / 6.0 * 27.0 / zone_volume;
+        let f_zone = t.fine_zone_boulder_fraction.unwrap();
+        assert!(f_zone > 0.3 - half_small - 0.02, "zone fraction {f_zone}");
+        assert!((t.boulder_volume_fraction - 0.3).abs() < 5e-3);
+        assert_eq!(t, build(&spec).unwrap());
+        // Without the zone nothing below D_min is placed (so the test can fail).
+        let mut plain = spec.clone();
+        plain.fine_boulders = None;
+        let t = build(&plain).unwrap();
+        assert!(t.boulders.iter().all(|b| b.diameter_m >= 5.0));
+        assert_eq!(t.fine_zone_boulder_fraction, None);
+    }
+
+    #[test]
+    fn the_fine_share_is_the_volume_share_of_the_power_law() {
+        // Volume-weighted draws from the 3–8 m law below 5 m against the closed form.
+        let sfd = BoulderSfd {
+            cumulative_exponent: 2.5,
+            d_min_m: 3.0,
+            d_max_m: 8.0,
+        };
+        let mut rng = StdRng::seed_from_u64(5);
+        let (mut below, mut all) = (0.0, 0.0);
+        for _ in 0..200_000 {
+            let d = sfd.diameter_m(rng.random::<f64>());
+            all += d.powi(3);
+            if d < 5.0 {
+                below += d.powi(3);
+            }
+        }
+        let share = boulders::volume_share_below(2.5, 3.0, 5.0, 8.0);
+        assert!(
+            (below / all - share).abs() < 5e-3,
+            "{} vs {share}",
+            below / all
+        );
+        // q = 3: the logarithmic form.
+        let share3 = boulders::volume_share_below(3.0, 3.0, 5.0, 8.0);
+        assert!((share3 - (5f64 / 3.0).ln() / (8f64 / 3.0).ln()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_bad_fine_zone_is_named() {
+        let fine_error = |spec: &TargetSpec| match build(spec) {
+            Err(TargetError::FineBoulders(m)) => m,
+            other => panic!("{other:?}"),
+        };
+        let mut spec = with_fine_zone(2);
+        spec.grading = None;
+        assert!(fine_error(&spec).contains("grading"));
+        let mut spec = with_fine_zone(2);
+        spec.fine_boulders.as_mut().unwrap().d_min_m = 5.0;
+        assert!(fine_error(&spec).contains("below sfd.d_min_m"));
+        let mut spec = with_fine_zone(2);
+        spec.fine_boulders.as_mut().unwrap().radius_m = 4.0;
+        assert!(fine_error(&spec).contains("at least sfd.d_min_m"));
+        // At 7.5 m the spacing is 1.5 m: a 3 m boulder spans 2 of the 3 spacings required.
+        let mut spec = with_fine_zone(2);
+        spec.fine_boulders.as_mut().unwrap().radius_m = 7.5;
+        assert!(fine_error(&spec).contains("spacings at the zone's edge"));
     }
 
     #[test]

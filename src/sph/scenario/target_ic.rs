@@ -27,6 +27,9 @@ pub struct TargetSummary {
     pub volume_m3: f64,
     /// Achieved boulder volume fraction.
     pub boulder_volume_fraction: f64,
+    /// With `fine_boulders`, the achieved fraction inside the zone.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fine_zone_boulder_fraction: Option<f64>,
     /// Boulders placed.
     pub boulders: usize,
     /// Boulders drawn but dropped for lack of room.
@@ -103,6 +106,7 @@ pub(crate) fn generate(
         bulk_density_kgm3: t.bulk_density_kgm3,
         volume_m3: t.volume_m3,
         boulder_volume_fraction: t.boulder_volume_fraction,
+        fine_zone_boulder_fraction: t.fine_zone_boulder_fraction,
         boulders: t.boulders.len(),
         dropped_boulders: t.dropped_boulders,
         largest_semi_axis_m: spec.semi_axes_m.iter().copied().fold(0.0, f64::max),
