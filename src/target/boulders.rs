@@ -268,18 +268,19 @@ impl Packer<'_> {
             if !self.e.contains(x) || self.grid.overlaps(&self.boulders, x, d) {
                 continue;
             }
-            match region {
+            let rejected = match region {
+                // Thinned inside the fine zone (the draw only happens there).
                 Region::Body {
                     fine: Some((z, keep)),
-                } if distance2_m2(x, z.centre_m) < z.radius_m.powi(2) => {
-                    if self.rng.random::<f64>() >= keep {
-                        continue;
-                    }
+                } => {
+                    distance2_m2(x, z.centre_m) < z.radius_m.powi(2)
+                        && self.rng.random::<f64>() >= keep
                 }
-                Region::Fine(z) if distance2_m2(x, z.centre_m) > (z.radius_m - 0.5 * d).powi(2) => {
-                    continue;
-                }
-                _ => {}
+                Region::Body { fine: None } => false,
+                Region::Fine(z) => distance2_m2(x, z.centre_m) > (z.radius_m - 0.5 * d).powi(2),
+            };
+            if rejected {
+                continue;
             }
             if let Some(z) = self.free_zone
                 && distance2_m2(x, z.centre_m) < (z.radius_m + 0.5 * d).powi(2)
