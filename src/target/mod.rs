@@ -621,17 +621,23 @@ mod tests {
         assert!((heaviest / uniform.masses_kg[0] - 1.0).abs() < 0.35);
     }
 
-    #[test]
-    fn boulders_in_a_graded_target_are_counted_by_volume() {
-        let mut spec = small(0.3, 4);
+    /// `small(0.3, seed)` at 20 000 particles (s ≈ 1.5 m) with an SFD of 5–8 m, graded about the
+    /// centre (s0 = 0.5 m, r0 = 2.5 m), so that boulders cross the graded zone.
+    fn graded_with_boulders(seed: u64) -> TargetSpec {
+        let mut spec = small(0.3, seed);
         spec.particle_count = 20_000;
         spec.sfd.d_min_m = 5.0;
-        // Refined about the centre, so that boulders cross the graded zone.
         spec.grading = Some(Grading {
             centre_m: [0.0; 3],
             spacing_m: 0.5,
             core_radius_m: 2.5,
         });
+        spec
+    }
+
+    #[test]
+    fn boulders_in_a_graded_target_are_counted_by_volume() {
+        let mut spec = graded_with_boulders(4);
         let t = build(&spec).unwrap();
         let volume = |p: usize| t.masses_kg[p] / t.material_density_kgm3[t.material[p] as usize];
         let boulder_volume: f64 = (0..t.material.len())
@@ -668,17 +674,9 @@ mod tests {
         assert!(matches!(build(&spec), Err(TargetError::Unresolved { .. })));
     }
 
-    /// `small(0.3, seed)` at 20 000 particles (s ≈ 1.5 m), graded about the centre (s0 = 0.5 m,
-    /// r0 = 2.5 m), with the SFD at 5–8 m and a fine zone of 5 m radius down to 3 m.
+    /// [`graded_with_boulders`] with a fine zone of 5 m radius about the centre, down to 3 m.
     fn with_fine_zone(seed: u64) -> TargetSpec {
-        let mut spec = small(0.3, seed);
-        spec.particle_count = 20_000;
-        spec.sfd.d_min_m = 5.0;
-        spec.grading = Some(Grading {
-            centre_m: [0.0; 3],
-            spacing_m: 0.5,
-            core_radius_m: 2.5,
-        });
+        let mut spec = graded_with_boulders(seed);
         spec.fine_boulders = Some(FineBoulders {
             centre_m: [0.0; 3],
             radius_m: 5.0,
