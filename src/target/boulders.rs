@@ -20,6 +20,10 @@
 //! target by more than the shortfall it fills is skipped, and placement stops once the
 //! shortfall is under half a D_min boulder, so the achieved fraction is within that of the
 //! request. If 100 boulders in a row find no room, the fraction cannot be reached: an error.
+//!
+//! A fine zone ([`FineBoulders`]) adds a second pass of boulders below D_min inside it, after
+//! thinning the first pass there, so that the zone keeps the fraction with the SFD extended
+//! down to its own smallest size.
 
 use std::collections::HashMap;
 
