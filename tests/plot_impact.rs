@@ -135,6 +135,7 @@ fn slice_counts_the_slab_and_hides_removed_particles() {
                 direction: [0.0, 0.0, -1.0],
             }),
             half_width_m: 5.0,
+            zoom_m: None,
         },
     )
     .unwrap();
@@ -154,6 +155,72 @@ fn slice_counts_the_slab_and_hides_removed_particles() {
     assert!(stats.outline_vertices.iter().all(|&v| v >= 8), "{stats:?}");
     assert_eq!(png_size(&out), ejecta::plot::slice::SLICE_FIGURE_SIZE);
     assert!(!run.join("lib.tmp.png").exists());
+}
+
+#[test]
+fn a_close_up_shows_the_vertical_planes_through_the_impact_point() {
+    let (_tmp, run) = run_dir(true);
+    let p = read_particles(&run.join("snapshots/00001.csv")).unwrap();
+    let out = run.join("zoom.png");
+    let zoom = |point_m: [f64; 3]| {
+        let impact = ImpactMarker {
+            point_m,
+            direction: [0.0, 0.0, -1.0],
+        };
+        let input = SliceInput {
+            title: "test",
+            particles: &p,
+            outline_from_m: p.initial_m.as_deref(),
+            impact: Some(impact),
+            half_width_m: 1.0,
+            zoom_m: Some(8.0),
+        };
+        slice_figure(&out, &input).unwrap()
+    };
+    // The slab |x − x_i| ≤ 1 m, windowed to 8 m about the impact point in y and z; likewise
+    // |y − y_i| ≤ 1 m in x and z.
+    let count = |c: [f64; 3], normal: usize, other: usize| {
+        (0..p.position_m.len())
+            .filter(|&i| {
+                let q = p.position_m[i];
+                !p.removed[i]
+                    && (q[normal] - c[normal]).abs() <= 1.0
+                    && (q[other] - c[other]).abs() <= 8.0
+                    && (q[2] - c[2]).abs() <= 8.0
+            })
+            .count()
+    };
+    for c in [[0.0, 0.0, 20.0], [4.0, 0.0, 16.0]] {
+        let stats = zoom(c);
+        assert_eq!(stats.drawn, [count(c, 0, 1), count(c, 1, 0)], "{c:?}");
+        // The window leaves out the slab's lower part (so the counts can fail).
+        assert!(stats.outside_view.iter().all(|&n| n > 0), "{stats:?}");
+    }
+    let stats = zoom([4.0, 0.0, 16.0]);
+    assert_eq!(stats.planes, ["x = 4".to_string(), "y = 0".to_string()]);
+    assert_eq!(png_size(&out), ejecta::plot::slice::SLICE_FIGURE_SIZE);
+    // Without an impact point there is nothing to zoom on.
+    let input = SliceInput {
+        title: "test",
+        particles: &p,
+        outline_from_m: None,
+        impact: None,
+        half_width_m: 1.0,
+        zoom_m: Some(8.0),
+    };
+    let err = slice_figure(&out, &input).unwrap_err().to_string();
+    assert!(err.contains("impact point"), "{err}");
+    // The command: the same planes, the finest spacing absent here so the slab is the spacing.
+    let err = stderr_ok(&ejecta(
+        &run,
+        &["plot", "slice", s(&run), "--zoom-m", "8", "--out", s(&out)],
+    ));
+    assert!(
+        err.contains("x = 0:") && err.contains("y = 0:") && err.contains("slab ±4 m"),
+        "{err}"
+    );
+    let err = fails(&ejecta(&run, &["plot", "slice", s(&run), "--zoom-m", "0"]));
+    assert!(err.contains("--zoom-m 0"), "{err}");
 }
 
 #[test]

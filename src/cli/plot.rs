@@ -99,9 +99,13 @@ pub struct SliceArgs {
     #[arg(long, value_name = "F.png")]
     pub out: Option<PathBuf>,
     /// Half-width of the slab about each plane (m) [default: one mean particle spacing, from
-    /// summary.toml or the snapshot].
+    /// summary.toml or the snapshot; with --zoom-m, the finest spacing of a graded target].
     #[arg(long, value_name = "W")]
     pub half_width_m: Option<f64>,
+    /// Close-up: the vertical planes through the impact point, x = x_i and y = y_i, in a
+    /// window of this half-size (m) about it (the crater's cross-sections).
+    #[arg(long, value_name = "R")]
+    pub zoom_m: Option<f64>,
 }
 
 /// Arguments of `ejecta plot cone`.
@@ -351,13 +355,27 @@ fn slice(args: &SliceArgs) -> Result<()> {
             summary_path.display()
         );
     }
+    match args.zoom_m {
+        Some(r) if !(r.is_finite() && r > 0.0) => {
+            bail!("--zoom-m {r}: must be a positive number of metres")
+        }
+        Some(_) if impact.is_none() => bail!(
+            "--zoom-m needs the impact point (impact.setup.deposition.impact_point_m) in {}",
+            summary_path.display()
+        ),
+        _ => {}
+    }
     let half_width_m = match args.half_width_m {
         Some(w) if w.is_finite() && w > 0.0 => w,
         Some(w) => bail!("--half-width-m {w}: must be a positive number of metres"),
         None => summary
             .as_ref()
             .and_then(|s| {
-                lookup_f64(s, "impact.setup.spacing_m")
+                let finest = args
+                    .zoom_m
+                    .and_then(|_| lookup_f64(s, "target.finest_spacing_m"));
+                finest
+                    .or_else(|| lookup_f64(s, "impact.setup.spacing_m"))
                     .or_else(|| lookup_f64(s, "target.spacing_m"))
             })
             .filter(|w| *w > 0.0)
@@ -381,10 +399,12 @@ fn slice(args: &SliceArgs) -> Result<()> {
             outline_from_m,
             impact,
             half_width_m,
+            zoom_m: args.zoom_m,
         },
     )?;
-    for (k, name) in ["x = 0", "z = 0"].iter().enumerate() {
-        if stats.outside_view[k] > 0 {
+    let [first_plane, second_plane] = &stats.planes;
+    for (k, name) in stats.planes.iter().enumerate() {
+        if stats.outside_view[k] > 0 && args.zoom_m.is_none() {
             eprintln!(
                 "note: {name} plane: {} particles of the slab lie outside the window (far ejecta)",
                 stats.outside_view[k]
@@ -398,7 +418,7 @@ fn slice(args: &SliceArgs) -> Result<()> {
         );
     }
     eprintln!(
-        "wrote {} (x = 0: {} particles, z = 0: {} particles, slab ±{half_width_m} m)",
+        "wrote {} ({first_plane}: {} particles, {second_plane}: {} particles, slab ±{half_width_m} m)",
         out.display(),
         stats.drawn[0],
         stats.drawn[1]

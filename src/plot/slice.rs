@@ -1,6 +1,8 @@
 //! Cross-sections of an impact run (the analogue of Fig. 4b of Raducan et al. 2024, Nat. Astron.
 //! 8, 445): the particles within a slab about the x = 0 and the z = 0 plane, coloured by material,
 //! with the outline of the pre-impact body in red and the impact direction at the impact point.
+//! A close-up ([`SliceInput::zoom_m`]) shows instead the two vertical planes through the impact
+//! point, x = x_i and y = y_i, in a window about it: the crater's cross-sections.
 //!
 //! Particles come from a csv snapshot (`docs/diagnostics.md` §1) with the model fields
 //! `initial_x, initial_y, initial_z` (pre-impact positions, `crate::impact::INITIAL_POSITION_FIELDS`)
@@ -32,6 +34,9 @@ pub struct SliceParticles {
     pub removed: Vec<bool>,
     /// Mean particle spacing, the mean of (m/ρ)^{1/3} (m), when the file has `mass` and `density`.
     pub mean_spacing_m: Option<f64>,
+    /// Each particle's size (m/ρ)^{1/3} (m), with `mass` and `density` (0 where either is not
+    /// positive).
+    pub size_m: Option<Vec<f64>>,
 }
 
 /// Reads the fields of [`SliceParticles`] from a csv snapshot; errors name the file, the line and
@@ -74,6 +79,7 @@ pub fn read_particles(path: &Path) -> Result<SliceParticles> {
         initial_m: initial.map(|_| Vec::new()),
         removed: Vec::new(),
         mean_spacing_m: None,
+        size_m: spacing_cols.map(|_| Vec::new()),
     };
     let mut spacing_sum = 0.0;
     for rec in rdr.records() {
@@ -108,11 +114,15 @@ pub fn read_particles(path: &Path) -> Result<SliceParticles> {
         );
         p.removed
             .push(removed_col.map(&num).transpose()?.is_some_and(|r| r != 0.0));
-        if let Some((m, rho)) = spacing_cols {
+        if let (Some((m, rho)), Some(sizes)) = (spacing_cols, p.size_m.as_mut()) {
             let (m, rho) = (num(m)?, num(rho)?);
-            if m > 0.0 && rho > 0.0 {
-                spacing_sum += (m / rho).cbrt();
-            }
+            let size = if m > 0.0 && rho > 0.0 {
+                (m / rho).cbrt()
+            } else {
+                0.0
+            };
+            spacing_sum += size;
+            sizes.push(size);
         }
     }
     if p.position_m.is_empty() {
@@ -217,11 +227,17 @@ pub struct SliceInput<'a> {
     pub impact: Option<ImpactMarker>,
     /// Half-width of the slab about each plane (m).
     pub half_width_m: f64,
+    /// Half-size of a close-up window about the impact point (m): the panels then show the
+    /// planes x = x_i and y = y_i through it. Needs `impact`.
+    pub zoom_m: Option<f64>,
 }
 
-/// What a slice figure drew, per panel (x = 0 plane, z = 0 plane).
+/// What a slice figure drew, per panel (x = 0 plane, z = 0 plane; with a zoom, x = x_i and
+/// y = y_i).
 #[derive(Clone, Debug, PartialEq)]
 pub struct SliceStats {
+    /// The panels' planes, e.g. "x = 0".
+    pub planes: [String; 2],
     /// Particles drawn (in the slab, not removed).
     pub drawn: [usize; 2],
     /// Vertices of the outline polygon (0 when there is none).
@@ -235,31 +251,65 @@ pub struct SliceStats {
 /// Figure size (pixels).
 pub const SLICE_FIGURE_SIZE: (u32, u32) = (1400, 720);
 
-/// A plane through the origin: which coordinate is held near 0, and the in-plane axes.
+/// Largest particle disc (pixels): a close-up shows coarse particles as large discs.
+const MAX_MARKER_PX: i32 = 24;
+
+/// A plane: which coordinate is held near `at`, and the in-plane axes.
 struct Plane {
     normal: usize,
     axes: [usize; 2],
-    name: &'static str,
+    at: f64,
 }
 
-const PLANES: [Plane; 2] = [
-    Plane {
-        normal: 0,
-        axes: [1, 2],
-        name: "x = 0 plane",
-    },
-    Plane {
-        normal: 2,
-        axes: [0, 1],
-        name: "z = 0 plane",
-    },
-];
+impl Plane {
+    fn name(&self) -> String {
+        format!(
+            "{} = {}",
+            AXIS_NAMES[self.normal],
+            super::tick_label(self.at, 3, 1e-2, 1e5)
+        )
+    }
+}
+
+/// The panels' planes: x = 0 and z = 0, or with a zoom the vertical planes through the impact
+/// point.
+fn planes(input: &SliceInput) -> [Plane; 2] {
+    match (input.zoom_m, input.impact) {
+        (Some(_), Some(m)) => [
+            Plane {
+                normal: 0,
+                axes: [1, 2],
+                at: m.point_m[0],
+            },
+            Plane {
+                normal: 1,
+                axes: [0, 2],
+                at: m.point_m[1],
+            },
+        ],
+        _ => [
+            Plane {
+                normal: 0,
+                axes: [1, 2],
+                at: 0.0,
+            },
+            Plane {
+                normal: 2,
+                axes: [0, 1],
+                at: 0.0,
+            },
+        ],
+    }
+}
+
 const AXIS_NAMES: [&str; 3] = ["x", "y", "z"];
 
 /// Draws the two cross-sections into the PNG `path` (atomically). The window of each panel is the
 /// outline's bounding box grown to the slab's particles, but at most twice the outline's size
-/// about its centre, so that far ejecta do not shrink the body to a dot; particles beyond are
-/// counted in [`SliceStats::outside_view`]. Axes have equal scales.
+/// about its centre, so that far ejecta do not shrink the body to a dot; with a zoom it is the
+/// square of half-size `zoom_m` about the impact point. Particles beyond are counted in
+/// [`SliceStats::outside_view`]. Axes have equal scales; a particle's disc has its size
+/// (m/ρ)^{1/3} where the snapshot gives it.
 pub fn slice_figure(path: &Path, input: &SliceInput) -> Result<SliceStats> {
     if !(input.half_width_m.is_finite() && input.half_width_m > 0.0) {
         bail!(
@@ -267,9 +317,18 @@ pub fn slice_figure(path: &Path, input: &SliceInput) -> Result<SliceStats> {
             input.half_width_m
         );
     }
+    if let Some(r) = input.zoom_m {
+        if !(r.is_finite() && r > 0.0) {
+            bail!("zoom half-size {r} m must be a positive number");
+        }
+        if input.impact.is_none() {
+            bail!("a close-up needs the impact point, and this run has none");
+        }
+    }
     inference::plot::ensure_fonts()?;
     let tmp = super::temp_png(path);
     let mut stats = SliceStats {
+        planes: planes(input).map(|p| p.name()),
         drawn: [0; 2],
         outline_vertices: [0; 2],
         outside_view: [0; 2],
@@ -287,7 +346,12 @@ fn draw(path: &Path, input: &SliceInput, stats: &mut SliceStats) -> Result<()> {
         .titled(input.title, ("sans-serif", 20))
         .map_err(plot_err)?;
     let materials = material_colours(&input.particles.material);
-    for (k, (area, plane)) in root.split_evenly((1, 2)).iter().zip(&PLANES).enumerate() {
+    for (k, (area, plane)) in root
+        .split_evenly((1, 2))
+        .iter()
+        .zip(&planes(input))
+        .enumerate()
+    {
         draw_panel(area, plane, input, &materials, stats, k)?;
     }
     root.present().map_err(plot_err)?;
@@ -336,7 +400,7 @@ fn draw_panel(
     let w = input.half_width_m;
     let p = input.particles;
     let project = |x: &[f64; 3]| (x[plane.axes[0]], x[plane.axes[1]]);
-    let in_slab = |x: &[f64; 3]| x[plane.normal].abs() <= w;
+    let in_slab = |x: &[f64; 3]| (x[plane.normal] - plane.at).abs() <= w;
     let outline_pts: Vec<(f64, f64)> = input
         .outline_from_m
         .map(|o| o.iter().filter(|x| in_slab(x)).map(project).collect())
@@ -384,7 +448,11 @@ fn draw_panel(
         win = [-w, w, -w, w];
     }
     let pad = 0.08 * (win[1] - win[0]).max(win[3] - win[2]).max(w);
-    let win = [win[0] - pad, win[1] + pad, win[2] - pad, win[3] + pad];
+    let mut win = [win[0] - pad, win[1] + pad, win[2] - pad, win[3] + pad];
+    if let (Some(r), Some(m)) = (input.zoom_m, input.impact) {
+        let (u, v) = project(&m.point_m);
+        win = [u - r, u + r, v - r, v + r];
+    }
     stats.outside_view[k] = shown
         .iter()
         .filter(|&&i| {
@@ -394,10 +462,18 @@ fn draw_panel(
         .count();
     stats.drawn[k] = shown.len() - stats.outside_view[k];
 
+    let offset = if plane.at == 0.0 {
+        AXIS_NAMES[plane.normal].to_string()
+    } else {
+        format!(
+            "{} − {}",
+            AXIS_NAMES[plane.normal],
+            super::tick_label(plane.at, 3, 1e-2, 1e5)
+        )
+    };
     let caption = format!(
-        "{}: |{}| ≤ {} m, {} particles",
-        plane.name,
-        AXIS_NAMES[plane.normal],
+        "{} plane: |{offset}| ≤ {} m, {} particles",
+        plane.name(),
         super::tick_label(w, 2, 1e-2, 1e5),
         stats.drawn[k]
     );
@@ -431,19 +507,22 @@ fn draw_panel(
         .draw()
         .map_err(plot_err)?;
     let spacing_m = p.mean_spacing_m.unwrap_or(w);
-    let radius = ((0.5 * spacing_m / m_per_px).round() as i32).clamp(1, 8);
+    let radius = |i: usize| {
+        let size = p.size_m.as_ref().map_or(spacing_m, |s| s[i]);
+        ((0.5 * size / m_per_px).round() as i32).clamp(1, MAX_MARKER_PX)
+    };
     for (name, colour) in materials {
-        let pts: Vec<(f64, f64)> = shown
+        let pts: Vec<((f64, f64), i32)> = shown
             .iter()
             .filter(|&&i| p.material[i] == *name)
-            .map(|&i| project(&p.position_m[i]))
+            .map(|&i| (project(&p.position_m[i]), radius(i)))
             .collect();
         if pts.is_empty() {
             continue;
         }
         let c = *colour;
         chart
-            .draw_series(pts.iter().map(|&q| Circle::new(q, radius, c.filled())))
+            .draw_series(pts.iter().map(|&(q, r)| Circle::new(q, r, c.filled())))
             .map_err(plot_err)?
             .label(format!("{name} ({})", pts.len()))
             .legend(move |(x, y)| Circle::new((x + 6, y), 5, c.filled()));
