@@ -221,7 +221,30 @@ fn a_close_up_shows_the_vertical_planes_through_the_impact_point() {
     );
     let err = fails(&ejecta(&run, &["plot", "slice", s(&run), "--zoom-m", "0"]));
     assert!(err.contains("--zoom-m 0"), "{err}");
+    // A running impact has no summary yet: the impact point comes from impact_setup.json, the
+    // slab from the snapshot's finest particle.
+    fs::remove_file(run.join("summary.toml")).unwrap();
+    fs::write(run.join("impact_setup.json"), IMPACT_SETUP).unwrap();
+    let zoom = ["plot", "slice", s(&run), "--zoom-m", "8", "--out", s(&out)];
+    let err = stderr_ok(&ejecta(&run, &zoom));
+    assert!(
+        !err.contains("no impact arrow") && err.contains("slab ±4 m"),
+        "{err}"
+    );
+    fs::remove_file(run.join("impact_setup.json")).unwrap();
+    let err = fails(&ejecta(&run, &zoom));
+    assert!(err.contains("needs the impact point"), "{err}");
 }
+
+/// What `ejecta simulate` writes at t = 0 (`ImpactSetup`), for the synthetic run's impact.
+const IMPACT_SETUP: &str = r#"{"deposition":{"particles":[0],"absorbing_mass_kg":600.0,
+"impact_point_m":[0.0,0.0,20.0],"direction":[0.0,0.0,-1.0],"projectile_radius_m":0.37,
+"equivalent_radius_m":0.5,"equivalent_density_kgm3":1760.0,"coupling_ratio":1.0,
+"velocity_change_ms":3600.0,"injected_momentum_kgms":[0.0,0.0,-3.6e6],"specific_energy_jkg":0.0},
+"relaxation":null,"reference":{"mass_kg":5.0e8,"momentum_kgms":[0.0,0.0,-3.6e6],
+"angular_momentum_kgm2s":[0.0,0.0,0.0],"kinetic_energy_j":1.0e10,"internal_energy_j":0.0,
+"gravitational_energy_j":-1.0e6,"total_energy_j":1.0e10,"momentum_scale_kgms":3.6e6},
+"removal_radius_m":60.0,"spacing_m":4.0}"#;
 
 #[test]
 fn slice_command_writes_the_figure() {

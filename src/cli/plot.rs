@@ -6,6 +6,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
 use inference::plot::corner::{CornerOptions, Series, corner_plot};
 
+use crate::impact::ImpactSetup;
 use crate::invert::obsfile::ObsFile;
 use crate::plot::cone::{ConeSeries, NAMED_QUANTITIES, cone_figure, observed_cones};
 use crate::plot::energy::{Budget, energy_figure};
@@ -340,19 +341,34 @@ fn slice(args: &SliceArgs) -> Result<()> {
         }
     };
     let summary = read_summary(&args.run_dir)?;
-    let impact = summary.as_ref().and_then(|s| {
-        let point_m = lookup_vec3(s, "impact.setup.deposition.impact_point_m")?;
-        let d = lookup_vec3(s, "impact.setup.deposition.direction")?;
+    let marker = |point_m: [f64; 3], d: [f64; 3]| {
         let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
         (n > 0.0).then(|| ImpactMarker {
             point_m,
             direction: d.map(|c| c / n),
         })
-    });
+    };
+    let setup_path = args.run_dir.join(crate::impact::driver::IMPACT_SETUP_FILE);
+    // A running impact has no summary yet, but its impact_setup.json (written at t = 0).
+    let impact = summary
+        .as_ref()
+        .and_then(|s| {
+            marker(
+                lookup_vec3(s, "impact.setup.deposition.impact_point_m")?,
+                lookup_vec3(s, "impact.setup.deposition.direction")?,
+            )
+        })
+        .or_else(|| {
+            let text = std::fs::read_to_string(&setup_path).ok()?;
+            let setup: ImpactSetup = serde_json::from_str(&text).ok()?;
+            marker(setup.deposition.impact_point_m, setup.deposition.direction)
+        });
     if impact.is_none() {
         eprintln!(
-            "note: {} has no impact.setup.deposition.impact_point_m/direction: no impact arrow",
-            summary_path.display()
+            "note: neither {} nor {} gives impact.setup.deposition.impact_point_m/direction: no \
+             impact arrow",
+            summary_path.display(),
+            setup_path.display()
         );
     }
     match args.zoom_m {
@@ -360,8 +376,9 @@ fn slice(args: &SliceArgs) -> Result<()> {
             bail!("--zoom-m {r}: must be a positive number of metres")
         }
         Some(_) if impact.is_none() => bail!(
-            "--zoom-m needs the impact point (impact.setup.deposition.impact_point_m) in {}",
-            summary_path.display()
+            "--zoom-m needs the impact point, from {} or {}",
+            summary_path.display(),
+            setup_path.display()
         ),
         _ => {}
     }
@@ -379,6 +396,16 @@ fn slice(args: &SliceArgs) -> Result<()> {
                     .or_else(|| lookup_f64(s, "target.spacing_m"))
             })
             .filter(|w| *w > 0.0)
+            .or_else(|| {
+                // A close-up without the summary's finest spacing: the snapshot's finest.
+                let finest = particles.size_m.as_ref().and_then(|s| {
+                    s.iter()
+                        .copied()
+                        .filter(|x| *x > 0.0)
+                        .min_by(f64::total_cmp)
+                });
+                args.zoom_m.and(finest)
+            })
             .or(particles.mean_spacing_m)
             .with_context(|| {
                 format!(

@@ -90,8 +90,11 @@ fn gravity_constants(g: &GravityModel) -> (f64, f64) {
     }
 }
 
+/// The file of a run folder that keeps what happened at t = 0 ([`ImpactSetup`]).
+pub const IMPACT_SETUP_FILE: &str = "impact_setup.json";
+
 fn setup_path(dir: &Path) -> PathBuf {
-    dir.join("impact_setup.json")
+    dir.join(IMPACT_SETUP_FILE)
 }
 
 /// Largest distance of a particle from the centre of mass (m).
