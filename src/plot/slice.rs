@@ -453,14 +453,13 @@ fn draw_panel(
         let (u, v) = project(&m.point_m);
         win = [u - r, u + r, v - r, v + r];
     }
-    stats.outside_view[k] = shown
-        .iter()
-        .filter(|&&i| {
-            let (u, v) = project(&p.position_m[i]);
-            u < win[0] || u > win[1] || v < win[2] || v > win[3]
-        })
-        .count();
-    stats.drawn[k] = shown.len() - stats.outside_view[k];
+    // Only what lies in the window is drawn (plotters would pin the rest to its edges).
+    let (shown, outside): (Vec<usize>, Vec<usize>) = shown.into_iter().partition(|&i| {
+        let (u, v) = project(&p.position_m[i]);
+        u >= win[0] && u <= win[1] && v >= win[2] && v <= win[3]
+    });
+    stats.outside_view[k] = outside.len();
+    stats.drawn[k] = shown.len();
 
     let offset = if plane.at == 0.0 {
         AXIS_NAMES[plane.normal].to_string()
@@ -528,13 +527,22 @@ fn draw_panel(
             .legend(move |(x, y)| Circle::new((x + 6, y), 5, c.filled()));
     }
     if !outline.is_empty() {
-        let mut ring = outline.clone();
-        ring.push(outline[0]);
-        chart
-            .draw_series(LineSeries::new(ring, RED.stroke_width(2)))
-            .map_err(plot_err)?
-            .label("initial outline")
-            .legend(|(x, y)| PathElement::new([(x, y), (x + 14, y)], RED.stroke_width(2)));
+        // Edges clipped to the chart: a close-up shows only part of the outline.
+        let view = [cu - hu, cu + hu, cv - hv, cv + hv];
+        let edges: Vec<[(f64, f64); 2]> = (0..outline.len())
+            .filter_map(|e| clip_segment(outline[e], outline[(e + 1) % outline.len()], view))
+            .collect();
+        if !edges.is_empty() {
+            chart
+                .draw_series(
+                    edges
+                        .into_iter()
+                        .map(|e| PathElement::new(e, RED.stroke_width(2))),
+                )
+                .map_err(plot_err)?
+                .label("initial outline")
+                .legend(|(x, y)| PathElement::new([(x, y), (x + 14, y)], RED.stroke_width(2)));
+        }
     }
     if let Some(m) = input.impact {
         draw_impact(&mut chart, plane, &m, hu.min(hv))?;
@@ -602,6 +610,34 @@ fn draw_impact(chart: &mut Chart, plane: &Plane, m: &ImpactMarker, half_view_m: 
         }
     }
     Ok(())
+}
+
+/// The part of the segment a–b inside the box [u0, u1] × [v0, v1] (Liang–Barsky), if any.
+fn clip_segment(a: (f64, f64), b: (f64, f64), view: [f64; 4]) -> Option<[(f64, f64); 2]> {
+    let (du, dv) = (b.0 - a.0, b.1 - a.1);
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for (p, q) in [
+        (-du, a.0 - view[0]),
+        (du, view[1] - a.0),
+        (-dv, a.1 - view[2]),
+        (dv, view[3] - a.1),
+    ] {
+        if p == 0.0 {
+            if q < 0.0 {
+                return None;
+            }
+        } else if p < 0.0 {
+            t0 = t0.max(q / p);
+        } else {
+            t1 = t1.min(q / p);
+        }
+    }
+    (t0 <= t1).then(|| {
+        [
+            (a.0 + t0 * du, a.1 + t0 * dv),
+            (a.0 + t1 * du, a.1 + t1 * dv),
+        ]
+    })
 }
 
 /// Convex hull of 2-D points (Andrew's monotone chain), counter-clockwise, without repeating the
@@ -674,6 +710,24 @@ mod tests {
             (area - std::f64::consts::PI * 9.0).abs() < 1e-4 * area,
             "{area}"
         );
+    }
+
+    #[test]
+    fn segments_are_clipped_to_the_box() {
+        let view = [0.0, 2.0, 0.0, 1.0];
+        // Crossing the whole box, partly inside, wholly outside, and on an edge line.
+        assert_eq!(
+            clip_segment((-1.0, 0.5), (3.0, 0.5), view),
+            Some([(0.0, 0.5), (2.0, 0.5)])
+        );
+        assert_eq!(
+            clip_segment((1.0, 0.5), (1.0, 3.0), view),
+            Some([(1.0, 0.5), (1.0, 1.0)])
+        );
+        assert_eq!(clip_segment((3.0, 0.0), (4.0, 1.0), view), None);
+        assert_eq!(clip_segment((-1.0, 2.0), (3.0, 2.0), view), None);
+        let inside = clip_segment((0.5, 0.25), (1.5, 0.75), view);
+        assert_eq!(inside, Some([(0.5, 0.25), (1.5, 0.75)]));
     }
 
     #[test]
