@@ -632,7 +632,7 @@ fn clip_segment(a: (f64, f64), b: (f64, f64), view: [f64; 4]) -> Option<[(f64, f
             t1 = t1.min(q / p);
         }
     }
-    (t0 <= t1).then(|| {
+    (t0 <= t1).then_some({
         [
             (a.0 + t0 * du, a.1 + t0 * dv),
             (a.0 + t1 * du, a.1 + t1 * dv),
