@@ -701,7 +701,8 @@ mod tests {
             );
         }
         // The zone is filled to within half a 3 m boulder of the fraction (unless the coarse
-        // boulders inside already exceed it), the whole target to within the zone's scatter.
+        // boulders inside already exceed it; 0.02 allows for the zone's discretised volume),
+        // the whole target to within the zone's scatter.
         let zone_volume = std::f64::consts::PI * 4.0 / 3.0 * 125.0;
         let half_small = 0.5 * std::f64::consts::PI / 6.0 * 27.0 / zone_volume;
         let f_zone = t.fine_zone_boulder_fraction.unwrap();
