@@ -465,9 +465,10 @@ fn draw_panel(
         AXIS_NAMES[plane.normal].to_string()
     } else {
         format!(
-            "{} − {}",
+            "{} {} {}",
             AXIS_NAMES[plane.normal],
-            super::tick_label(plane.at, 3, 1e-2, 1e5)
+            if plane.at > 0.0 { '−' } else { '+' },
+            super::tick_label(plane.at.abs(), 3, 1e-2, 1e5)
         )
     };
     let caption = format!(
