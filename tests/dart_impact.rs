@@ -221,6 +221,60 @@ fn graded_example_refines_the_impact_site() {
     );
 }
 
+/// The graded example with 30 % boulders and a fine zone: boulders down to 2.5 m near the impact
+/// point (docs/diagnostics.md §8), and a misspelt key in the zone's table is named.
+#[test]
+fn graded_example_takes_fine_boulders_near_the_impact_point() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let zone = "[initial.target.fine_boulders]\ncentre_m = [0.0, 0.0, 58.0]\nradius_m = 12.5\n";
+    let edited = |d_min_key: &str| {
+        edited_example(
+            "dart-graded.toml",
+            &[
+                (
+                    "boulder_volume_fraction = 0.0",
+                    "boulder_volume_fraction = 0.3",
+                ),
+                (
+                    "radius_m = 12.0\n",
+                    &format!("radius_m = 2.5\n\n{zone}{d_min_key} = 2.5\n"),
+                ),
+            ],
+        )
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("fine.toml");
+    std::fs::write(&path, edited("d_min_m")).unwrap();
+    let setup = ejecta::sph::scenario::Scenario::load(&path)
+        .unwrap()
+        .build(&path, root)
+        .unwrap();
+    let t = setup.target.as_ref().unwrap();
+    let f_zone = t.fine_zone_boulder_fraction.unwrap();
+    assert!((f_zone - 0.3).abs() < 0.05, "{f_zone}");
+    assert!((t.boulder_volume_fraction - 0.3).abs() < 0.01);
+    // Boulder particles within 8 m of the impact point, where the plain example has none.
+    let boulder = setup
+        .materials
+        .iter()
+        .position(|m| m.name == "boulder")
+        .unwrap();
+    let p = &setup.particles;
+    let near = (0..p.len())
+        .filter(|&i| {
+            let x = p.position_m[i];
+            usize::from(p.material[i]) == boulder && x[0].hypot(x[1]).hypot(x[2] - 58.0) < 8.0
+        })
+        .count();
+    assert!(near > 0, "no boulder particle near the impact point");
+
+    std::fs::write(&path, edited("d_mn_m")).unwrap();
+    let err = ejecta::sph::scenario::Scenario::load(&path)
+        .expect_err("an unknown key is rejected")
+        .to_string();
+    assert!(err.contains("d_mn_m") && err.contains("fine.toml"), "{err}");
+}
+
 /// A tiny graded DART run (s0 = 4 m about the impact point, 1 500 far-field particles): the
 /// shock phase in the full EOS to 0.5 s, then the first late-stage law to 2 s. Variable particle
 /// masses, the full EOS and the switch keep momentum and energy, and the methods agree.
