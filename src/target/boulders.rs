@@ -180,8 +180,7 @@ impl CentreGrid {
                     for &b in list {
                         let o = boulders[b];
                         let min = 0.5 * (o.diameter_m + d);
-                        let r2 = (0..3).map(|i| (o.centre_m[i] - c[i]).powi(2)).sum::<f64>();
-                        if r2 < min * min {
+                        if distance2_m2(o.centre_m, c) < min * min {
                             return true;
                         }
                     }
@@ -415,11 +414,8 @@ pub fn pack(e: &Ellipsoid, cells: &dyn Cells, spec: &TargetSpec) -> Result<Packi
     let s3 = cells.unit_spacing_m().powi(3);
     // Volumes in units of s³; on a lattice these are whole numbers, summed exactly.
     let total: f64 = (0..n).map(|i| cells.weight(i)).sum();
-    let zone_volume = |z: &FineBoulders| -> f64 {
-        let inside = cells.points_in_sphere(z.centre_m, z.radius_m);
-        inside.iter().map(|&p| cells.weight(p)).sum()
-    };
-    // The fine zone's share of boulders below D_min, left out of the first pass there.
+    // The fine zone, its particles and volume, and its share of boulders below D_min (left out
+    // of the first pass there).
     let fine = spec
         .fine_boulders
         .as_ref()
@@ -427,9 +423,13 @@ pub fn pack(e: &Ellipsoid, cells: &dyn Cells, spec: &TargetSpec) -> Result<Packi
         .map(|z| {
             let share =
                 volume_share_below(sfd.cumulative_exponent, z.d_min_m, sfd.d_min_m, sfd.d_max_m);
-            (z, share, zone_volume(z))
+            let inside = cells.points_in_sphere(z.centre_m, z.radius_m);
+            let volume: f64 = inside.iter().map(|&p| cells.weight(p)).sum();
+            (z, share, inside, volume)
         });
-    let small_in_zone = fine.map_or(0.0, |(_, share, v)| fraction * share * v);
+    let small_in_zone = fine
+        .as_ref()
+        .map_or(0.0, |(_, share, _, v)| fraction * share * v);
 
     // A boulder may not overshoot the target by more than the shortfall it fills, and
     // placement is done once the shortfall is below half a D_min boulder: the achieved
@@ -437,18 +437,18 @@ pub fn pack(e: &Ellipsoid, cells: &dyn Cells, spec: &TargetSpec) -> Result<Packi
     // the coarse boulders' volume inside it).
     let half_boulder =
         |d_m: f64| 0.5 * std::f64::consts::PI / 6.0 * (d_m / cells.unit_spacing_m()).powi(3);
+    let body_volume = fraction * total - small_in_zone;
     let body = Goal {
-        nominal_m3: fraction * total * s3 - small_in_zone * s3,
-        target: (fraction * total - small_in_zone).round(),
+        nominal_m3: body_volume * s3,
+        target: body_volume.round(),
         half_min: half_boulder(sfd.d_min_m).floor(),
         counted: 0.0,
         fraction_of: (fraction, total),
     };
-    let keep = fine.map(|(z, share, _)| (z, 1.0 - share));
+    let keep = fine.as_ref().map(|&(z, share, _, _)| (z, 1.0 - share));
     packer.fill(sfd, Region::Body { fine: keep }, body)?;
     let mut fine_zone_fraction = None;
-    if let Some((z, _, v)) = fine {
-        let inside = cells.points_in_sphere(z.centre_m, z.radius_m);
+    if let Some((z, _, inside, v)) = fine {
         let owned_inside = |packer: &Packer| -> f64 {
             inside
                 .iter()
