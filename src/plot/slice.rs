@@ -410,49 +410,21 @@ fn draw_panel(
     let shown: Vec<usize> = (0..p.position_m.len())
         .filter(|&i| !p.removed[i] && in_slab(&p.position_m[i]))
         .collect();
-    // Window: the outline's box grown to the shown particles, capped at twice the outline's size.
-    let bbox = |pts: &mut dyn Iterator<Item = (f64, f64)>| {
-        pts.fold(
-            [
-                f64::INFINITY,
-                f64::NEG_INFINITY,
-                f64::INFINITY,
-                f64::NEG_INFINITY,
-            ],
-            |b, (u, v)| [b[0].min(u), b[1].max(u), b[2].min(v), b[3].max(v)],
-        )
+    let win = match (input.zoom_m, input.impact) {
+        (Some(r), Some(m)) => {
+            let (u, v) = project(&m.point_m);
+            [u - r, u + r, v - r, v + r]
+        }
+        _ => {
+            let shown_pts = shown.iter().map(|&i| project(&p.position_m[i]));
+            body_window(
+                &outline,
+                shown_pts,
+                input.impact.map(|m| project(&m.point_m)),
+                w,
+            )
+        }
     };
-    let ob = bbox(&mut outline.iter().copied());
-    let sb = bbox(&mut shown.iter().map(|&i| project(&p.position_m[i])));
-    let mut win = [
-        ob[0].min(sb[0]),
-        ob[1].max(sb[1]),
-        ob[2].min(sb[2]),
-        ob[3].max(sb[3]),
-    ];
-    if ob[0].is_finite() {
-        let (cu, cv) = (0.5 * (ob[0] + ob[1]), 0.5 * (ob[2] + ob[3]));
-        let (hu, hv) = (ob[1] - ob[0], ob[3] - ob[2]);
-        win = [
-            win[0].max(cu - hu),
-            win[1].min(cu + hu),
-            win[2].max(cv - hv),
-            win[3].min(cv + hv),
-        ];
-    }
-    if let Some(m) = input.impact {
-        let (u, v) = project(&m.point_m);
-        win = [win[0].min(u), win[1].max(u), win[2].min(v), win[3].max(v)];
-    }
-    if !win.iter().all(|v| v.is_finite()) {
-        win = [-w, w, -w, w];
-    }
-    let pad = 0.08 * (win[1] - win[0]).max(win[3] - win[2]).max(w);
-    let mut win = [win[0] - pad, win[1] + pad, win[2] - pad, win[3] + pad];
-    if let (Some(r), Some(m)) = (input.zoom_m, input.impact) {
-        let (u, v) = project(&m.point_m);
-        win = [u - r, u + r, v - r, v + r];
-    }
     // Only what lies in the window is drawn (plotters would pin the rest to its edges).
     let (shown, outside): (Vec<usize>, Vec<usize>) = shown.into_iter().partition(|&i| {
         let (u, v) = project(&p.position_m[i]);
@@ -550,6 +522,53 @@ fn draw_panel(
     }
     super::draw_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
     Ok(())
+}
+
+/// The window of a whole-body panel: the outline's box grown to the shown particles (and the
+/// impact point), capped at twice the outline's size, padded by 8 %; ±`w` if nothing is there.
+fn body_window(
+    outline: &[(f64, f64)],
+    mut shown: impl Iterator<Item = (f64, f64)>,
+    impact: Option<(f64, f64)>,
+    w: f64,
+) -> [f64; 4] {
+    let bbox = |pts: &mut dyn Iterator<Item = (f64, f64)>| {
+        pts.fold(
+            [
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+            ],
+            |b, (u, v)| [b[0].min(u), b[1].max(u), b[2].min(v), b[3].max(v)],
+        )
+    };
+    let ob = bbox(&mut outline.iter().copied());
+    let sb = bbox(&mut shown);
+    let mut win = [
+        ob[0].min(sb[0]),
+        ob[1].max(sb[1]),
+        ob[2].min(sb[2]),
+        ob[3].max(sb[3]),
+    ];
+    if ob[0].is_finite() {
+        let (cu, cv) = (0.5 * (ob[0] + ob[1]), 0.5 * (ob[2] + ob[3]));
+        let (hu, hv) = (ob[1] - ob[0], ob[3] - ob[2]);
+        win = [
+            win[0].max(cu - hu),
+            win[1].min(cu + hu),
+            win[2].max(cv - hv),
+            win[3].min(cv + hv),
+        ];
+    }
+    if let Some((u, v)) = impact {
+        win = [win[0].min(u), win[1].max(u), win[2].min(v), win[3].max(v)];
+    }
+    if !win.iter().all(|v| v.is_finite()) {
+        win = [-w, w, -w, w];
+    }
+    let pad = 0.08 * (win[1] - win[0]).max(win[3] - win[2]).max(w);
+    [win[0] - pad, win[1] + pad, win[2] - pad, win[3] + pad]
 }
 
 type Chart<'a, 'b> = ChartContext<
