@@ -180,14 +180,10 @@ fn launch_distances_from_the_initial_snapshot() {
         } else {
             // Ejecta (at 250 m now): alternately 10 and 20 m from the axis, 5 m below the top.
             let r = if ejecta_row % 2 == 0 { 10.0 } else { 20.0 };
-            let phi = f64::from(ejecta_row) * 0.01;
+            // On the four half-axes, so that the distances are exactly 10 and 20 m.
+            let (x, y) = [(r, 0.0), (0.0, r), (-r, 0.0), (0.0, -r)][(ejecta_row / 2) % 4];
             ejecta_row += 1;
-            let _ = writeln!(
-                initial,
-                "{},{},45,0,0,0,{rest}",
-                r * phi.cos(),
-                r * phi.sin()
-            );
+            let _ = writeln!(initial, "{x},{y},45,0,0,0,{rest}");
         }
     }
     assert_eq!(ejecta_row, 2000);
@@ -223,4 +219,37 @@ fn launch_distances_from_the_initial_snapshot() {
     // Without --initial there is no origin table.
     let t: toml::Table = toml::from_str(&ok(&ejecta(dir.path(), &ANALYZE_SNAP))).unwrap();
     assert!(!t.contains_key("ejecta_origin"));
+    assert!(!t.contains_key("ejecta_launch"));
+
+    // Per launch ring: the slow ejecta (1–3 m/s, 70° from the axis) come from 10 m and the
+    // fast ones (3–10 m/s, 55°) from 20 m. The default rings are the quintiles, here [0, 10]
+    // and (10, 20]; given edges that split between the two give the same cells.
+    let launch_bands = ["--launch-bands", "1:3,3:10"];
+    for rings in [&[][..], &["--launch-rings-m", "0,15,30"][..]] {
+        let a = [&args[..], &launch_bands, rings].concat();
+        let t: toml::Table = toml::from_str(&ok(&ejecta(dir.path(), &a))).unwrap();
+        let cells = t["ejecta_launch"].as_array().unwrap();
+        assert_eq!(cells.len(), 4, "{rings:?}");
+        let cell = |k: usize, key: &str| cells[k].get(key).and_then(toml::Value::as_float);
+        // Band 1–3 m/s: the inner ring has them all at 70°, the outer none.
+        assert_eq!(cells[0]["particles"].as_integer(), Some(1000));
+        assert!((cell(0, "angle_from_axis_p50_deg").unwrap() - 70.0).abs() < 0.05);
+        assert!((1.0..3.0).contains(&cell(0, "speed_p50_m_s").unwrap()));
+        assert_eq!(cells[1]["particles"].as_integer(), Some(0));
+        assert_eq!(cell(1, "angle_from_axis_p50_deg"), None);
+        // Band 3–10 m/s: the outer ring at 55°.
+        assert_eq!(cells[2]["particles"].as_integer(), Some(0));
+        assert_eq!(cells[3]["particles"].as_integer(), Some(1000));
+        assert!((cell(3, "angle_from_axis_p50_deg").unwrap() - 55.0).abs() < 0.05);
+        assert_eq!(cell(3, "mass_kg"), Some(10_000.0));
+    }
+    let a = [&args[..], &["--launch-rings-m", "10,5"]].concat();
+    let e = fails(&ejecta(dir.path(), &a));
+    assert!(e.contains("--launch-rings-m"), "{e}");
+    // (clap refuses it, with its own exit code.)
+    let a = [&ANALYZE_SNAP[..], &["--launch-rings-m", "0,5"]].concat();
+    let out = ejecta(dir.path(), &a);
+    assert!(!out.status.success());
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(e.contains("--initial"), "{e}");
 }

@@ -13,7 +13,7 @@ use crate::diagnostics::cone::{ConeSettings, SpeedBand};
 use crate::diagnostics::dot;
 use crate::diagnostics::ejecta::{EscapeSettings, ParticleView, PotentialModel, mean_spacing_m};
 use crate::diagnostics::evaluate::{Displacement, Settings as EvalSettings, evaluate};
-use crate::diagnostics::launch::launch_sites;
+use crate::diagnostics::launch::{launch_rings, launch_sites};
 use crate::diagnostics::snapshot;
 use crate::provenance;
 use crate::sph::gravity::G_SI;
@@ -85,6 +85,14 @@ pub struct AnalyzeArgs {
     /// head-on impact from above).
     #[arg(long, value_name = "X,Y,Z", requires = "initial")]
     pub impact_point: Option<String>,
+    /// Edges (m) of the rings of launch distance for the ejection angle and speed per ring
+    /// (`[[ejecta_launch]]`, needs --initial), "r0,r1,…" increasing. Default: the escaping
+    /// mass's launch-distance quintiles, from 0 (five rings of equal mass).
+    #[arg(long, value_name = "R0,R1,...", requires = "initial")]
+    pub launch_rings_m: Option<String>,
+    /// Speed bands of `[[ejecta_launch]]`, in the form of --bands.
+    #[arg(long, value_name = "LO:HI,...", default_value = "esc:1,1:10,10:inf")]
+    pub launch_bands: String,
     /// Simulation time of the snapshot (s), copied into the summary.
     #[arg(long)]
     pub time_s: Option<f64>,
@@ -113,27 +121,50 @@ fn parse_vec3(flag: &str, text: &str) -> Result<[f64; 3]> {
     Ok(v)
 }
 
-/// Parses "lo:hi,…" ("esc" lower edge = 0 over escaping material, "inf" upper edge).
-fn parse_bands(text: &str) -> Result<Vec<SpeedBand>> {
+/// Parses "r0,r1,…" (m), increasing and ≥ 0, at least two.
+fn parse_ring_edges(text: &str) -> Result<Vec<f64>> {
+    let mut edges = Vec::new();
+    for item in text.split(',').map(str::trim) {
+        let r = item
+            .parse::<f64>()
+            .ok()
+            .filter(|r| r.is_finite() && *r >= 0.0)
+            .with_context(|| {
+                format!("--launch-rings-m {text:?}: {item:?} is not a distance >= 0")
+            })?;
+        if edges.last().is_some_and(|&last| r <= last) {
+            bail!("--launch-rings-m {text:?}: the edges must increase");
+        }
+        edges.push(r);
+    }
+    if edges.len() < 2 {
+        bail!("--launch-rings-m {text:?}: give at least two edges (one ring)");
+    }
+    Ok(edges)
+}
+
+/// Parses "lo:hi,…" ("esc" lower edge = 0 over escaping material, "inf" upper edge) given
+/// to the option `flag`.
+fn parse_bands(flag: &str, text: &str) -> Result<Vec<SpeedBand>> {
     let mut out = Vec::new();
     for item in text.split(',').map(str::trim) {
         let Some((lo, hi)) = item.split_once(':') else {
-            bail!("--bands: {item:?} is not of the form LO:HI");
+            bail!("--{flag}: {item:?} is not of the form LO:HI");
         };
         let lo_ms = match lo.trim() {
             "esc" => 0.0,
             s => s
                 .parse::<f64>()
-                .with_context(|| format!("--bands: lower edge {s:?} of {item:?}"))?,
+                .with_context(|| format!("--{flag}: lower edge {s:?} of {item:?}"))?,
         };
         let hi_ms = match hi.trim() {
             "inf" => f64::INFINITY,
             s => s
                 .parse::<f64>()
-                .with_context(|| format!("--bands: upper edge {s:?} of {item:?}"))?,
+                .with_context(|| format!("--{flag}: upper edge {s:?} of {item:?}"))?,
         };
         if !(lo_ms.is_finite() && lo_ms >= 0.0 && hi_ms > lo_ms) {
-            bail!("--bands: {item:?} needs 0 <= LO < HI");
+            bail!("--{flag}: {item:?} needs 0 <= LO < HI");
         }
         out.push(SpeedBand { lo_ms, hi_ms });
     }
@@ -152,6 +183,23 @@ struct Summary {
     cone: Vec<ConeOut>,
     #[serde(skip_serializing_if = "Option::is_none")]
     ejecta_origin: Option<OriginOut>,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    ejecta_launch: Vec<LaunchOut>,
+}
+
+/// Ejection angle and speed per speed band and ring of launch distance (with --initial).
+#[derive(Debug, Serialize)]
+struct LaunchOut {
+    lo_m_s: f64,
+    hi_m_s: f64,
+    ring_inner_m: f64,
+    ring_outer_m: f64,
+    particles: usize,
+    mass_kg: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    angle_from_axis_p50_deg: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    speed_p50_m_s: Option<f64>,
 }
 
 /// Launch distances of the ejecta from the impact axis (with --initial).
@@ -243,6 +291,73 @@ struct ConeOut {
     omega_axisymmetric_deg: Option<f64>,
 }
 
+/// `[ejecta_origin]` and `[[ejecta_launch]]`: where the escaping material was launched from
+/// (pre-impact positions `x0`), and its direction and speed per ring of launch distance. The
+/// rings default to the launch-distance quintiles (duplicates dropped).
+fn launch_summary(
+    x0: &[[f64; 3]],
+    mass_kg: &[f64],
+    d: &crate::diagnostics::evaluate::Diagnostics,
+    point: [f64; 3],
+    axis: [f64; 3],
+    ring_edges: Option<Vec<f64>>,
+    bands: &[SpeedBand],
+) -> Result<(Option<OriginOut>, Vec<LaunchOut>)> {
+    let c = &d.classification;
+    // p10, p50, p90 for [ejecta_origin], then the quintiles for the default rings.
+    let quantiles = [0.1, 0.5, 0.9, 0.2, 0.4, 0.6, 0.8, 1.0];
+    let Some(sites) = launch_sites(x0, mass_kg, &c.escaping, point, axis, &quantiles)
+        .context("launch distances of the ejecta")?
+    else {
+        return Ok((None, Vec::new()));
+    };
+    let origin = OriginOut {
+        impact_point_m: point,
+        escaping_mass_kg: sites.mass_kg,
+        launch_distance_p10_m: sites.distance_m[0],
+        launch_distance_p50_m: sites.distance_m[1],
+        launch_distance_p90_m: sites.distance_m[2],
+    };
+    let edges = ring_edges.unwrap_or_else(|| {
+        let mut e = vec![0.0];
+        for &r in &sites.distance_m[3..] {
+            if r > e[e.len() - 1] {
+                e.push(r);
+            }
+        }
+        e
+    });
+    // Every ejectum launched on the axis itself leaves no ring to report.
+    if edges.len() < 2 {
+        return Ok((Some(origin), Vec::new()));
+    }
+    let rings = launch_rings(
+        x0,
+        &c.relative_velocity_ms,
+        mass_kg,
+        &c.escaping,
+        point,
+        axis,
+        &edges,
+        bands,
+    )
+    .context("ejection angles per launch ring")?;
+    let launch = rings
+        .into_iter()
+        .map(|r| LaunchOut {
+            lo_m_s: r.band.lo_ms,
+            hi_m_s: r.band.hi_ms,
+            ring_inner_m: r.ring_m[0],
+            ring_outer_m: r.ring_m[1],
+            particles: r.particles,
+            mass_kg: r.mass_kg,
+            angle_from_axis_p50_deg: r.angle_from_axis_p50_deg,
+            speed_p50_m_s: r.speed_p50_ms,
+        })
+        .collect();
+    Ok((Some(origin), launch))
+}
+
 /// Runs `ejecta analyze`.
 pub fn run(args: &AnalyzeArgs) -> Result<()> {
     if let Some(out) = &args.out {
@@ -262,7 +377,13 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
         Some(t) => parse_vec3("cone-axis", t)?,
         None => dir.map(|c| 0.0 - c),
     };
-    let bands = parse_bands(&args.bands)?;
+    let bands = parse_bands("bands", &args.bands)?;
+    let launch_bands = parse_bands("launch-bands", &args.launch_bands)?;
+    let ring_edges = args
+        .launch_rings_m
+        .as_deref()
+        .map(parse_ring_edges)
+        .transpose()?;
     let snap = snapshot::read(&args.snapshot)?;
     let view = ParticleView {
         position_m: &snap.position_m,
@@ -334,24 +455,17 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
         }),
     )
     .with_context(|| format!("diagnostics of {}", args.snapshot.display()))?;
-    let origin = match (&initial, impact_point) {
-        (Some((x0, _)), Some(point)) => launch_sites(
+    let (origin, launch) = match (&initial, impact_point) {
+        (Some((x0, _)), Some(point)) => launch_summary(
             x0,
             &snap.mass_kg,
-            &d.classification.escaping,
+            &d,
             point,
             axis,
-            &[0.1, 0.5, 0.9],
-        )
-        .context("launch distances of the ejecta")?
-        .map(|l| OriginOut {
-            impact_point_m: point,
-            escaping_mass_kg: l.mass_kg,
-            launch_distance_p10_m: l.distance_m[0],
-            launch_distance_p50_m: l.distance_m[1],
-            launch_distance_p90_m: l.distance_m[2],
-        }),
-        _ => None,
+            ring_edges,
+            &launch_bands,
+        )?,
+        _ => (None, Vec::new()),
     };
     let (c, b, sh, m_ej, displaced) = (
         &d.classification,
@@ -423,6 +537,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
             })
             .collect(),
         ejecta_origin: origin,
+        ejecta_launch: launch,
     };
     let text = toml::to_string(&summary).context("cannot render the summary as TOML")?;
     match &args.out {
@@ -451,7 +566,7 @@ mod tests {
         assert!(parse_vec3("v", "1,0").is_err());
         assert!(parse_vec3("v", "0,0,0").is_err());
         assert!(parse_vec3("v", "1,x,0").is_err());
-        let b = parse_bands("esc:1,1:10,10:inf").unwrap();
+        let b = parse_bands("bands", "esc:1,1:10,10:inf").unwrap();
         assert_eq!(
             b[0],
             SpeedBand {
@@ -460,7 +575,13 @@ mod tests {
             }
         );
         assert_eq!(b[2].hi_ms, f64::INFINITY);
-        assert!(parse_bands("1:0.5").is_err());
-        assert!(parse_bands("1-2").is_err());
+        assert!(parse_bands("bands", "1:0.5").is_err());
+        let e = parse_bands("launch-bands", "1-2").unwrap_err().to_string();
+        assert!(e.contains("--launch-bands"), "{e}");
+        assert_eq!(parse_ring_edges("0, 3,6.5").unwrap(), [0.0, 3.0, 6.5]);
+        for bad in ["3", "0,3,3", "0,x", "-1,2", "0,inf"] {
+            let e = parse_ring_edges(bad).unwrap_err().to_string();
+            assert!(e.contains("--launch-rings-m"), "{bad}: {e}");
+        }
     }
 }

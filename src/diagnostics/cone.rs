@@ -25,6 +25,31 @@ pub struct SpeedBand {
     pub hi_ms: f64,
 }
 
+impl SpeedBand {
+    /// Checks 0 ≤ lo < hi (hi may be infinite).
+    pub(super) fn check(&self) -> Result<(), DiagnosticsError> {
+        check_value(
+            "band lower edge (m/s)",
+            self.lo_ms,
+            self.lo_ms >= 0.0,
+            "must be >= 0",
+        )?;
+        if self.hi_ms.is_nan() || self.hi_ms <= self.lo_ms {
+            return Err(DiagnosticsError::Invalid {
+                key: "band upper edge (m/s)",
+                value: self.hi_ms,
+                requirement: "must exceed the lower edge",
+            });
+        }
+        Ok(())
+    }
+
+    /// Whether a speed lies in (lo, hi].
+    pub(super) fn contains(&self, speed_ms: f64) -> bool {
+        speed_ms > self.lo_ms && speed_ms <= self.hi_ms
+    }
+}
+
 /// Geometry of the cone measurement.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ConeSettings {
@@ -74,7 +99,7 @@ pub struct ConeBand {
 
 /// Mass-weighted median: the smallest value at which the cumulative weight reaches half the
 /// total (values sorted ascending; ties keep input order). `None` for no values.
-fn weighted_median(mut vw: Vec<(f64, f64)>) -> Option<f64> {
+pub(super) fn weighted_median(mut vw: Vec<(f64, f64)>) -> Option<f64> {
     if vw.is_empty() {
         return None;
     }
@@ -88,6 +113,11 @@ fn weighted_median(mut vw: Vec<(f64, f64)>) -> Option<f64> {
         }
     }
     vw.last().map(|p| p.0)
+}
+
+/// Angle (rad) between a non-zero vector `v` and the unit vector `axis`.
+pub(super) fn angle_from_axis(v: [f64; 3], axis: [f64; 3]) -> f64 {
+    (dot(v, axis) / norm(v)).clamp(-1.0, 1.0).acos()
 }
 
 /// Opening angles for every band. `relative_velocity_ms` are velocities relative to the bound
@@ -123,24 +153,9 @@ pub fn cone_angles(
     let sin_slab = s.plane_half_width_deg.to_radians().sin();
     let mut out = Vec::with_capacity(bands.len());
     for &band in bands {
-        check_value(
-            "band lower edge (m/s)",
-            band.lo_ms,
-            band.lo_ms >= 0.0,
-            "must be >= 0",
-        )?;
-        if band.hi_ms.is_nan() || band.hi_ms <= band.lo_ms {
-            return Err(DiagnosticsError::Invalid {
-                key: "band upper edge (m/s)",
-                value: band.hi_ms,
-                requirement: "must exceed the lower edge",
-            });
-        }
+        band.check()?;
         let members: Vec<usize> = (0..n)
-            .filter(|&i| {
-                let sp = norm(relative_velocity_ms[i]);
-                selected[i] && sp > band.lo_ms && sp <= band.hi_ms
-            })
+            .filter(|&i| selected[i] && band.contains(norm(relative_velocity_ms[i])))
             .collect();
         // fold from +0.0: an empty f64 `sum` is −0.0.
         let mass = members.iter().fold(0.0, |acc, &i| acc + mass_kg[i]);
@@ -169,10 +184,7 @@ pub fn cone_angles(
             (!available.is_empty()).then(|| available.iter().sum::<f64>() / available.len() as f64);
         let theta: Vec<(f64, f64)> = members
             .iter()
-            .map(|&i| {
-                let v = relative_velocity_ms[i];
-                ((dot(v, axis) / norm(v)).clamp(-1.0, 1.0).acos(), mass_kg[i])
-            })
+            .map(|&i| (angle_from_axis(relative_velocity_ms[i], axis), mass_kg[i]))
             .collect();
         out.push(ConeBand {
             band,
