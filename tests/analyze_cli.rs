@@ -126,6 +126,17 @@ fn analyze_prints_beta_cone_and_masses() {
         toml::from_str(&fs::read_to_string(dir.path().join("summary.toml")).unwrap()).unwrap();
     assert_eq!(field(&t, "mass", "ejected_mass_kg"), 20_000.0);
     assert!((field(&t, "beta", "beta_a") - a).abs() < 1e-3);
+
+    // A representation that injected 1.5 m U: β_B loses the excess 0.5 m U (it is along U),
+    // β_A is unchanged, and the setting is recorded. A malformed vector is refused.
+    let injected = [&args[..], &["--injected-momentum-kg-m-s", "0,0,-15000"]].concat();
+    let t: toml::Table = toml::from_str(&ok(&ejecta(dir.path(), &injected))).unwrap();
+    assert_eq!(field(&t, "beta", "beta_a"), a);
+    assert!((field(&t, "beta", "beta_b") - (b - 0.5)).abs() < 1e-9);
+    assert!(t["settings"].get("injected_momentum_kg_m_s").is_some());
+    let bad = [&args[..], &["--injected-momentum-kg-m-s", "0,-15000"]].concat();
+    let e = fails(&ejecta(dir.path(), &bad));
+    assert!(e.contains("injected-momentum-kg-m-s"), "{e}");
 }
 
 #[test]

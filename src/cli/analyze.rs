@@ -43,6 +43,12 @@ pub struct AnalyzeArgs {
     /// Direction of the impactor's velocity, "x,y,z" (any length). Default: straight down, "0,0,-1".
     #[arg(long, value_name = "X,Y,Z", default_value = "0,0,-1")]
     pub impact_direction: String,
+    /// Momentum the projectile representation put into the target, "x,y,z" (kg m/s), when it
+    /// differs from m U: β_B then counts only the target's gain from the ejecta, as a run's own
+    /// summary does. For an `ejecta simulate` run it is `deposition.injected_momentum_kgms` in
+    /// the run's impact_setup.json. Default: m U (a resolved projectile).
+    #[arg(long, value_name = "X,Y,Z")]
+    pub injected_momentum_kg_m_s: Option<String>,
     /// Target mass (kg) used for the mass fractions. Default: the total mass in the snapshot.
     #[arg(long)]
     pub target_mass_kg: Option<f64>,
@@ -236,6 +242,8 @@ struct Settings {
     softening_m: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
     displacement_threshold_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    injected_momentum_kg_m_s: Option<[f64; 3]>,
 }
 
 #[derive(Debug, Serialize)]
@@ -402,10 +410,19 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
         g: G_SI,
         max_iterations: 50,
     };
+    let injected = args
+        .injected_momentum_kg_m_s
+        .as_deref()
+        .map(|t| parse_vec3("injected-momentum-kg-m-s", t))
+        .transpose()?;
     let impact = Impact {
         impactor_mass_kg: args.impactor_mass_kg,
         impact_velocity_ms: u,
         initial_target_velocity_ms: [0.0; 3],
+        excess_momentum_kgms: match injected {
+            Some(p) => [0, 1, 2].map(|k| p[k] - args.impactor_mass_kg * u[k]),
+            None => [0.0; 3],
+        },
     };
     let total_mass: f64 = snap.mass_kg.iter().sum();
     let target_mass = args.target_mass_kg.unwrap_or(total_mass);
@@ -494,6 +511,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
             opening_angle: args.opening_angle,
             softening_m: args.softening_m,
             displacement_threshold_m: threshold,
+            injected_momentum_kg_m_s: injected,
         },
         beta: BetaOut {
             beta_a: b.beta_a,

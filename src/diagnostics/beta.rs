@@ -24,6 +24,11 @@ pub struct Impact {
     /// Centre-of-mass velocity of the target before the impact (m/s); zero for a target that
     /// was relaxed at rest in the simulation frame.
     pub initial_target_velocity_ms: [f64; 3],
+    /// Momentum a projectile representation put into the target beyond m U (kg m/s): an
+    /// equivalent impactor that keeps the coupling parameter carries more momentum than the
+    /// spacecraft (projectile-resolution.md). β_B subtracts it, so that it counts only the
+    /// target's gain from the ejecta. Zero for a resolved projectile.
+    pub excess_momentum_kgms: [f64; 3],
 }
 
 impl Impact {
@@ -38,6 +43,9 @@ impl Impact {
         unit("impact_velocity_ms", self.impact_velocity_ms)?;
         for c in self.initial_target_velocity_ms {
             check_value("initial_target_velocity_ms", c, true, "must be finite")?;
+        }
+        for c in self.excess_momentum_kgms {
+            check_value("excess_momentum_kgms", c, true, "must be finite")?;
         }
         Ok(())
     }
@@ -96,7 +104,8 @@ pub fn beta(
     )?;
     let beta_a = 1.0 + norm(p_ej) / (m * u_e.abs());
     let v0 = impact.initial_target_velocity_ms;
-    let p_b = [0, 1, 2].map(|k| c.bound_mass_kg * (c.bound_velocity_ms[k] - v0[k]));
+    let excess = impact.excess_momentum_kgms;
+    let p_b = [0, 1, 2].map(|k| c.bound_mass_kg * (c.bound_velocity_ms[k] - v0[k]) - excess[k]);
     let beta_b = dot(p_b, e_hat) / (m * u_e);
     Ok(Beta {
         beta_a,
@@ -170,6 +179,7 @@ mod tests {
             impactor_mass_kg: 1.0,
             impact_velocity_ms: u,
             initial_target_velocity_ms: [0.0; 3],
+            excess_momentum_kgms: [0.0; 3],
         };
         beta(&p, &c, &impact).unwrap()
     }
@@ -213,6 +223,7 @@ mod tests {
             impactor_mass_kg: 1.0,
             impact_velocity_ms: u,
             initial_target_velocity_ms: [0.0; 3],
+            excess_momentum_kgms: [0.0; 3],
         };
         let b = beta(&p, &c, &impact).unwrap();
         assert!((b.beta_a - 3.0).abs() < 1e-3);
@@ -223,5 +234,19 @@ mod tests {
             ..impact
         };
         assert!(beta(&p, &c, &bad).is_err());
+        // A representation that injected 0.5 m U more: β_B loses exactly 0.5, β_A is unchanged.
+        let over = Impact {
+            excess_momentum_kgms: [0.0, 0.0, -500.0],
+            ..impact
+        };
+        let o = beta(&p, &c, &over).unwrap();
+        assert_eq!(o.beta_a, b.beta_a);
+        assert!((o.beta_b - (b.beta_b - 0.5)).abs() < 1e-12);
+        let bad = Impact {
+            excess_momentum_kgms: [f64::NAN, 0.0, 0.0],
+            ..impact
+        };
+        let e = beta(&p, &c, &bad).unwrap_err();
+        assert!(e.to_string().contains("excess_momentum_kgms"), "{e}");
     }
 }

@@ -137,6 +137,7 @@ mod tests {
                 impactor_mass_kg: 1.0,
                 impact_velocity_ms: [0.0, 0.0, -100.0],
                 initial_target_velocity_ms: [0.0; 3],
+                excess_momentum_kgms: [0.0; 3],
             },
             cone: ConeSettings::around([0.0, 0.0, 1.0]),
             bands: vec![SpeedBand {

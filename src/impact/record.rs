@@ -206,7 +206,6 @@ pub struct ImpactRecorder {
     impact: Impact,
     escape: EscapeSettings,
     threshold_m: f64,
-    excess_momentum_kgms: [f64; 3],
     injected_energy_j: f64,
     path: PathBuf,
     reference: Conserved,
@@ -277,6 +276,10 @@ impl ImpactRecorder {
                 impactor_mass_kg: projectile.mass_kg,
                 impact_velocity_ms: projectile.velocity_ms(),
                 initial_target_velocity_ms: [0.0; 3],
+                excess_momentum_kgms: {
+                    let u = projectile.velocity_ms();
+                    [0, 1, 2].map(|k| injected_momentum_kgms[k] - projectile.mass_kg * u[k])
+                },
             },
             escape: EscapeSettings {
                 potential: PotentialModel::Tree {
@@ -288,10 +291,6 @@ impl ImpactRecorder {
             },
             threshold_m: spacing_m,
             injected_energy_j,
-            excess_momentum_kgms: {
-                let u = projectile.velocity_ms();
-                [0, 1, 2].map(|k| injected_momentum_kgms[k] - projectile.mass_kg * u[k])
-            },
             path: dir.join("diagnostics.csv"),
             reference,
             rows: Vec::new(),
@@ -370,17 +369,11 @@ impl ImpactRecorder {
         let mu = self.impact.impactor_mass_kg * dir.iter().map(|v| v * v).sum::<f64>().sqrt();
         let dp = [0, 1, 2].map(|k| c.momentum_kgms[k] - r.momentum_kgms[k]);
         let e_imp = 0.5 * mu * mu / self.impact.impactor_mass_kg;
-        // β_B counts the target's momentum gain from the ejecta only: remove what the projectile
-        // representation injected beyond m U.
-        let e = d.beta.e_hat;
-        let excess = self.excess_momentum_kgms;
-        let beta_b = d.beta.beta_b
-            - (excess[0] * e[0] + excess[1] * e[1] + excess[2] * e[2])
-                / (self.impact.impactor_mass_kg * (dir[0] * e[0] + dir[1] * e[1] + dir[2] * e[2]));
         let row = Row {
             time_s: t,
             beta_a: d.beta.beta_a,
-            beta_b,
+            // Net of the representation's excess momentum (`Impact::excess_momentum_kgms`).
+            beta_b: d.beta.beta_b,
             ejecta_mass_kg: d.ejected_mass_kg,
             displaced_mass_kg: displaced,
             bound_mass_kg: d.classification.bound_mass_kg,
