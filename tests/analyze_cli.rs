@@ -186,8 +186,10 @@ fn launch_distances_from_the_initial_snapshot() {
         let x: Vec<f64> = f[..3].iter().map(|c| c.parse().unwrap()).collect();
         let rest = f[6..].join(",");
         if x.iter().map(|c| c * c).sum::<f64>().sqrt() < 100.0 {
-            // The ball stays where it is.
-            let _ = writeln!(initial, "{},{},{},0,0,0,{rest}", x[0], x[1], x[2]);
+            // The ball stays where it is, except that its columns within 10 m of the z axis
+            // started 2 m higher: a crater 2 m deep and 10 m in radius.
+            let lift = if x[0].hypot(x[1]) < 10.0 { 2.0 } else { 0.0 };
+            let _ = writeln!(initial, "{},{},{},0,0,0,{rest}", x[0], x[1], x[2] + lift);
         } else {
             // Ejecta (at 250 m now): alternately 10 and 20 m from the axis, 5 m below the top.
             let r = if ejecta_row % 2 == 0 { 10.0 } else { 20.0 };
@@ -208,7 +210,7 @@ fn launch_distances_from_the_initial_snapshot() {
         .iter()
         .map(|v| v.as_float().unwrap())
         .collect();
-    assert_eq!(point, [0.0, 0.0, 50.0]);
+    assert_eq!(point, [0.0, 0.0, 52.0]);
     assert_eq!(field(&t, "ejecta_origin", "escaping_mass_kg"), 20_000.0);
     for (key, expect) in [
         ("launch_distance_p10_m", 10.0),
@@ -220,7 +222,7 @@ fn launch_distances_from_the_initial_snapshot() {
     }
     // An impact point 10 m off the axis moves the quantiles; a malformed one is refused.
     let mut shifted = args.to_vec();
-    shifted.extend(["--impact-point", "10,0,50"]);
+    shifted.extend(["--impact-point", "10,0,52"]);
     let t: toml::Table = toml::from_str(&ok(&ejecta(dir.path(), &shifted))).unwrap();
     assert!(field(&t, "ejecta_origin", "launch_distance_p10_m") < 10.0);
     let mut bad = args.to_vec();
@@ -257,6 +259,27 @@ fn launch_distances_from_the_initial_snapshot() {
     let a = [&args[..], &["--launch-rings-m", "10,5"]].concat();
     let e = fails(&ejecta(dir.path(), &a));
     assert!(e.contains("--launch-rings-m"), "{e}");
+    // The crater profile in 5 m rings out to 20 m: 2 m deep, back at the surface from 10 m.
+    let a = [
+        &args[..],
+        &["--crater-ring-m", "5", "--crater-radius-m", "20"],
+    ]
+    .concat();
+    let t: toml::Table = toml::from_str(&ok(&ejecta(dir.path(), &a))).unwrap();
+    assert!((field(&t, "crater", "depth_m") - 2.0).abs() < 1e-9);
+    assert_eq!(field(&t, "crater", "rim_radius_m"), 10.0);
+    let rings = t["crater_profile"].as_array().unwrap();
+    let dh: Vec<f64> = rings
+        .iter()
+        .map(|r| r["height_change_m"].as_float().unwrap())
+        .collect();
+    assert_eq!(dh.len(), 4);
+    assert!((dh[1] + 2.0).abs() < 1e-9 && dh[2].abs() < 1e-9, "{dh:?}");
+    let t: toml::Table = toml::from_str(&ok(&ejecta(dir.path(), &args))).unwrap();
+    assert!(!t.contains_key("crater"));
+    let a = [&args[..], &["--crater-ring-m=-1"]].concat();
+    let e = fails(&ejecta(dir.path(), &a));
+    assert!(e.contains("ring_width_m"), "{e}");
     // (clap refuses it, with its own exit code.)
     let a = [&ANALYZE_SNAP[..], &["--launch-rings-m", "0,5"]].concat();
     let out = ejecta(dir.path(), &a);

@@ -1,5 +1,6 @@
 //! `ejecta analyze`: impact diagnostics (β by two methods, ejected and displaced mass, cone
-//! opening angle per speed band, shape) of one particle snapshot in the csv schema of
+//! opening angle per speed band, shape; with the pre-impact snapshot also where and how the
+//! ejecta were launched, and the crater's profile) of one particle snapshot in the csv schema of
 //! `docs/diagnostics.md`, ours or another SPH code's.
 
 use std::path::PathBuf;
@@ -10,6 +11,7 @@ use serde::Serialize;
 
 use crate::diagnostics::beta::Impact;
 use crate::diagnostics::cone::{ConeSettings, SpeedBand};
+use crate::diagnostics::crater::{CraterSettings, crater_profile};
 use crate::diagnostics::dot;
 use crate::diagnostics::ejecta::{EscapeSettings, ParticleView, PotentialModel, mean_spacing_m};
 use crate::diagnostics::evaluate::{Displacement, Settings as EvalSettings, evaluate};
@@ -99,6 +101,18 @@ pub struct AnalyzeArgs {
     /// Speed bands of `[[ejecta_launch]]`, in the form of --bands.
     #[arg(long, value_name = "LO:HI,...", default_value = "esc:1,1:10,10:inf")]
     pub launch_bands: String,
+    /// Ring width (m) of the crater profile (`[crater]` and `[[crater_profile]]`, needs
+    /// --initial): per ring about the impact axis, the height of the highest slow bound
+    /// particle against the initial surface. Off unless given.
+    #[arg(long, requires = "initial")]
+    pub crater_ring_m: Option<f64>,
+    /// Outer radius (m) of the crater profile. Default: 20 ring widths.
+    #[arg(long, requires = "crater_ring_m")]
+    pub crater_radius_m: Option<f64>,
+    /// Speed (m/s, relative to the bound body) below which a bound particle counts as part of
+    /// the surface for the crater profile. Default 1.
+    #[arg(long, default_value_t = 1.0)]
+    pub crater_slow_m_s: f64,
     /// Simulation time of the snapshot (s), copied into the summary.
     #[arg(long)]
     pub time_s: Option<f64>,
@@ -191,6 +205,31 @@ struct Summary {
     ejecta_origin: Option<OriginOut>,
     #[serde(skip_serializing_if = "Vec::is_empty")]
     ejecta_launch: Vec<LaunchOut>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    crater: Option<CraterOut>,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    crater_profile: Vec<CraterRingOut>,
+}
+
+/// Depth and rim of the crater profile (with --crater-ring-m).
+#[derive(Debug, Serialize)]
+struct CraterOut {
+    ring_width_m: f64,
+    max_radius_m: f64,
+    slow_speed_m_s: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    depth_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    rim_radius_m: Option<f64>,
+}
+
+/// One ring of the crater profile.
+#[derive(Debug, Serialize)]
+struct CraterRingOut {
+    ring_inner_m: f64,
+    ring_outer_m: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    height_change_m: Option<f64>,
 }
 
 /// Ejection angle and speed per speed band and ring of launch distance (with --initial).
@@ -484,6 +523,37 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
         )?,
         _ => (None, Vec::new()),
     };
+    let (crater, crater_profile) = match (&initial, impact_point, args.crater_ring_m) {
+        (Some((x0, _)), Some(point), Some(width)) => {
+            let settings = CraterSettings {
+                impact_point_m: point,
+                axis,
+                ring_width_m: width,
+                max_radius_m: args.crater_radius_m.unwrap_or(20.0 * width),
+                slow_speed_ms: args.crater_slow_m_s,
+            };
+            let prof = crater_profile(&snap.position_m, x0, &d.classification, &settings)
+                .context("crater profile")?;
+            let rings = prof
+                .rings
+                .iter()
+                .map(|r| CraterRingOut {
+                    ring_inner_m: r.ring_m[0],
+                    ring_outer_m: r.ring_m[1],
+                    height_change_m: r.height_change_m,
+                })
+                .collect();
+            let out = CraterOut {
+                ring_width_m: width,
+                max_radius_m: settings.max_radius_m,
+                slow_speed_m_s: settings.slow_speed_ms,
+                depth_m: prof.depth_m,
+                rim_radius_m: prof.rim_radius_m,
+            };
+            (Some(out), rings)
+        }
+        _ => (None, Vec::new()),
+    };
     let (c, b, sh, m_ej, displaced) = (
         &d.classification,
         &d.beta,
@@ -556,6 +626,8 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
             .collect(),
         ejecta_origin: origin,
         ejecta_launch: launch,
+        crater,
+        crater_profile,
     };
     let text = toml::to_string(&summary).context("cannot render the summary as TOML")?;
     match &args.out {

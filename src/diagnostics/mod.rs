@@ -1,6 +1,6 @@
 //! Impact diagnostics from one particle snapshot or a time series of them (physics.md §10):
 //! which material escapes, β by two methods, ejected and displaced mass, the ejecta-cone opening
-//! angle per speed band, the post-impact shape, where the ejecta were launched, plateau and
+//! angle per speed band, the post-impact shape, where the ejecta were launched, the crater profile, plateau and
 //! crater-growth-stop detection.
 //!
 //! Everything works on plain slices (positions in m, velocities in m/s, masses in kg), so the
@@ -9,6 +9,7 @@
 
 pub mod beta;
 pub mod cone;
+pub mod crater;
 pub mod ejecta;
 pub mod evaluate;
 pub mod launch;
