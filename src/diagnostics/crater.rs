@@ -139,7 +139,10 @@ mod tests {
     /// into it by lowering particles: depth 5 m at the axis, back to the surface at r = 10 m,
     /// and a 1 m raised rim for 10 ≤ r < 12 m. Plus one slow ejectum 20 m above r = 3 m that
     /// moves at 2 m/s (not slow) and one at rest 30 m above r = 15 m (slow: it masks that ring).
-    fn slab() -> (Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<[f64; 3]>) {
+    /// Initial positions, positions and velocities of every particle.
+    type Slab = (Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<[f64; 3]>);
+
+    fn slab() -> Slab {
         let (mut x0, mut x, mut v) = (Vec::new(), Vec::new(), Vec::new());
         for i in -20i32..=20 {
             for j in -20i32..=20 {
