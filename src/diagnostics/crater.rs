@@ -135,13 +135,13 @@ mod tests {
     use super::*;
     use crate::diagnostics::ejecta::{EscapeSettings, ParticleView, classify};
 
+    /// Initial positions, positions and velocities of every particle.
+    type Slab = (Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<[f64; 3]>);
+
     /// A flat 1 m lattice slab (top at z = 0, 41 × 41 × 6 particles) with a conical crater dug
     /// into it by lowering particles: depth 5 m at the axis, back to the surface at r = 10 m,
     /// and a 1 m raised rim for 10 ≤ r < 12 m. Plus one slow ejectum 20 m above r = 3 m that
     /// moves at 2 m/s (not slow) and one at rest 30 m above r = 15 m (slow: it masks that ring).
-    /// Initial positions, positions and velocities of every particle.
-    type Slab = (Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<[f64; 3]>);
-
     fn slab() -> Slab {
         let (mut x0, mut x, mut v) = (Vec::new(), Vec::new(), Vec::new());
         for i in -20i32..=20 {
