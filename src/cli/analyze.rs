@@ -99,7 +99,12 @@ pub struct AnalyzeArgs {
     #[arg(long, value_name = "R0,R1,...", requires = "initial")]
     pub launch_rings_m: Option<String>,
     /// Speed bands of `[[ejecta_launch]]`, in the form of --bands.
-    #[arg(long, value_name = "LO:HI,...", default_value = "esc:1,1:10,10:inf")]
+    #[arg(
+        long,
+        value_name = "LO:HI,...",
+        default_value = "esc:1,1:10,10:inf",
+        requires = "initial"
+    )]
     pub launch_bands: String,
     /// Ring width (m) of the crater profile (`[crater]` and `[[crater_profile]]`, needs
     /// --initial): per ring about the impact axis, the height of the highest slow bound
@@ -111,7 +116,7 @@ pub struct AnalyzeArgs {
     pub crater_radius_m: Option<f64>,
     /// Speed (m/s, relative to the bound body) below which a bound particle counts as part of
     /// the surface for the crater profile. Default 1.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, requires = "crater_ring_m")]
     pub crater_slow_m_s: f64,
     /// Simulation time of the snapshot (s), copied into the summary.
     #[arg(long)]
