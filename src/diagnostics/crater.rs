@@ -7,7 +7,7 @@
 //! where the height change turns positive are reported rather than a fitted bowl.
 
 use super::ejecta::Classification;
-use super::{DiagnosticsError, check_len, check_value, dot, norm, unit};
+use super::{DiagnosticsError, axial, check_len, check_value, norm, unit};
 
 /// Where and how to measure the profile.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -45,13 +45,6 @@ pub struct CraterProfile {
     /// where the surface comes back to its initial height. `None` if none does within
     /// `max_radius_m`.
     pub rim_radius_m: Option<f64>,
-}
-
-/// Height along `e` and distance from the axis of `x` relative to `point`.
-fn cylindrical(x: [f64; 3], point: [f64; 3], e: [f64; 3]) -> (f64, f64) {
-    let d = [0, 1, 2].map(|k| x[k] - point[k]);
-    let h = dot(d, e);
-    (h, (dot(d, d) - h * h).max(0.0).sqrt())
 }
 
 /// The profile of the snapshot `position_m` (bound/escaping split and relative velocities in
@@ -97,16 +90,19 @@ pub fn crater_profile(
         vec![f64::NEG_INFINITY; rings],
     );
     for i in 0..n {
-        let (h0, r0) = cylindrical(initial_position_m[i], s.impact_point_m, e);
-        check_value("initial_position_m", h0 + r0, true, "must be finite")?;
+        let (h0, r0) = axial(
+            "initial_position_m",
+            initial_position_m[i],
+            s.impact_point_m,
+            e,
+        )?;
         if let Some(k) = ring_of(r0) {
             before[k] = before[k].max(h0);
         }
         if c.escaping[i] || norm(c.relative_velocity_ms[i]) >= s.slow_speed_ms {
             continue;
         }
-        let (h, r) = cylindrical(position_m[i], s.impact_point_m, e);
-        check_value("position_m", h + r, true, "must be finite")?;
+        let (h, r) = axial("position_m", position_m[i], s.impact_point_m, e)?;
         if let Some(k) = ring_of(r) {
             now[k] = now[k].max(h);
         }

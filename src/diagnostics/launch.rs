@@ -7,7 +7,7 @@
 //! steep launch everywhere from one that comes from where the ejecta were launched.
 
 use super::cone::{SpeedBand, angle_from_axis, weighted_median};
-use super::{DiagnosticsError, check_len, check_value, dot, norm, unit};
+use super::{DiagnosticsError, axial, check_len, check_value, norm, unit};
 
 /// Mass-weighted quantiles of the launch distance of the escaping material.
 #[derive(Clone, Debug, PartialEq)]
@@ -46,10 +46,13 @@ pub fn launch_sites(
     }
     let mut sites: Vec<(f64, f64)> = Vec::new();
     for i in (0..mass_kg.len()).filter(|&i| escaping[i]) {
-        sites.push((
-            distance_from_axis_m(initial_position_m[i], impact_point_m, e)?,
-            mass_kg[i],
-        ));
+        let (_, r) = axial(
+            "initial_position_m",
+            initial_position_m[i],
+            impact_point_m,
+            e,
+        )?;
+        sites.push((r, mass_kg[i]));
     }
     if sites.is_empty() {
         return Ok(None);
@@ -75,20 +78,6 @@ pub fn launch_sites(
         distance_m,
         mass_kg: total,
     }))
-}
-
-/// Distance (m) of `x` from the line through `point` along the unit vector `e`.
-fn distance_from_axis_m(
-    x: [f64; 3],
-    point: [f64; 3],
-    e: [f64; 3],
-) -> Result<f64, DiagnosticsError> {
-    let d = [0, 1, 2].map(|k| x[k] - point[k]);
-    for &c in &d {
-        check_value("initial_position_m", c, true, "must be finite")?;
-    }
-    let along = dot(d, e);
-    Ok((dot(d, d) - along * along).max(0.0).sqrt())
 }
 
 /// The escaping material of one speed band launched from one ring of launch distance.
@@ -157,20 +146,28 @@ pub fn launch_rings(
     for band in bands {
         band.check()?;
     }
-    // Ring index of every escaping particle launched within the edges.
-    let mut ring = vec![None; n];
+    // The escaping particles launched from each ring, found once for all bands.
+    let mut members = vec![Vec::new(); ring_edges_m.len() - 1];
     for i in (0..n).filter(|&i| escaping[i]) {
-        let r = distance_from_axis_m(initial_position_m[i], impact_point_m, e)?;
-        ring[i] = ring_edges_m
+        let (_, r) = axial(
+            "initial_position_m",
+            initial_position_m[i],
+            impact_point_m,
+            e,
+        )?;
+        let ring = ring_edges_m
             .windows(2)
             .enumerate()
             .find_map(|(k, w)| ((r > w[0] || (k == 0 && r == w[0])) && r <= w[1]).then_some(k));
+        if let Some(k) = ring {
+            members[k].push(i);
+        }
     }
-    let mut out = Vec::with_capacity(bands.len() * (ring_edges_m.len() - 1));
+    let mut out = Vec::with_capacity(bands.len() * members.len());
     for &band in bands {
-        for (k, w) in ring_edges_m.windows(2).enumerate() {
+        for (w, ring) in ring_edges_m.windows(2).zip(&members) {
             let (mut angle, mut speed) = (Vec::new(), Vec::new());
-            for i in (0..n).filter(|&i| ring[i] == Some(k)) {
+            for &i in ring {
                 let v = relative_velocity_ms[i];
                 let sp = norm(v);
                 if band.contains(sp) {

@@ -85,6 +85,22 @@ pub(crate) fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
+/// Height of `x` along the unit vector `e` and its distance from the line through `point`
+/// along `e` (m); an error naming `key` if a coordinate of `x − point` is not finite.
+pub(crate) fn axial(
+    key: &'static str,
+    x: [f64; 3],
+    point: [f64; 3],
+    e: [f64; 3],
+) -> Result<(f64, f64), DiagnosticsError> {
+    let d = [0, 1, 2].map(|k| x[k] - point[k]);
+    for &c in &d {
+        check_value(key, c, true, "must be finite")?;
+    }
+    let h = dot(d, e);
+    Ok((h, (dot(d, d) - h * h).max(0.0).sqrt()))
+}
+
 /// Euclidean norm of a 3-vector.
 pub(crate) fn norm(a: [f64; 3]) -> f64 {
     dot(a, a).sqrt()
