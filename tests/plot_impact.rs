@@ -158,47 +158,51 @@ fn slice_counts_the_slab_and_hides_removed_particles() {
 }
 
 #[test]
-fn a_close_up_shows_the_vertical_planes_through_the_impact_point() {
+fn a_close_up_shows_the_planes_along_the_impact_axis() {
     let (_tmp, run) = run_dir(true);
     let p = read_particles(&run.join("snapshots/00001.csv")).unwrap();
     let out = run.join("zoom.png");
-    let zoom = |point_m: [f64; 3]| {
-        let impact = ImpactMarker {
-            point_m,
-            direction: [0.0, 0.0, -1.0],
-        };
+    let zoom = |point_m: [f64; 3], direction: [f64; 3]| {
         let input = SliceInput {
             title: "test",
             particles: &p,
             outline_from_m: p.initial_m.as_deref(),
-            impact: Some(impact),
+            impact: Some(ImpactMarker { point_m, direction }),
             half_width_m: 1.0,
             zoom_m: Some(8.0),
         };
         slice_figure(&out, &input).unwrap()
     };
-    // The slab |x − x_i| ≤ 1 m, windowed to 8 m about the impact point in y and z; likewise
-    // |y − y_i| ≤ 1 m in x and z.
-    let count = |c: [f64; 3], normal: usize, other: usize| {
+    // The slab |x_normal − c_normal| ≤ 1 m, windowed to 8 m about the impact point along the
+    // other axis and the upright one (the impact axis).
+    let count = |c: [f64; 3], normal: usize, other: usize, up: usize| {
         (0..p.position_m.len())
             .filter(|&i| {
                 let q = p.position_m[i];
                 !p.removed[i]
                     && (q[normal] - c[normal]).abs() <= 1.0
                     && (q[other] - c[other]).abs() <= 8.0
-                    && (q[2] - c[2]).abs() <= 8.0
+                    && (q[up] - c[up]).abs() <= 8.0
             })
             .count()
     };
+    // A vertical impact: x = x_i and y = y_i, z upright.
     for c in [[0.0, 0.0, 20.0], [4.0, 0.0, 16.0]] {
-        let stats = zoom(c);
-        assert_eq!(stats.drawn, [count(c, 0, 1), count(c, 1, 0)], "{c:?}");
+        let stats = zoom(c, [0.0, 0.0, -1.0]);
+        assert_eq!(stats.drawn, [count(c, 0, 1, 2), count(c, 1, 0, 2)], "{c:?}");
         // The window leaves out the slab's lower part (so the counts can fail).
         assert!(stats.outside_view.iter().all(|&n| n > 0), "{stats:?}");
     }
-    let stats = zoom([4.0, 0.0, 16.0]);
+    let stats = zoom([4.0, 0.0, 16.0], [0.0, 0.0, -1.0]);
     assert_eq!(stats.planes, ["x = 4".to_string(), "y = 0".to_string()]);
     assert_eq!(png_size(&out), ejecta::plot::slice::SLICE_FIGURE_SIZE);
+    // An impact along −x at the body's +x side (an impact on the equator): y = y_i and z = z_i,
+    // x upright.
+    let c = [20.0, 0.0, 0.0];
+    let stats = zoom(c, [-1.0, 0.0, 0.0]);
+    assert_eq!(stats.planes, ["y = 0".to_string(), "z = 0".to_string()]);
+    assert_eq!(stats.drawn, [count(c, 1, 2, 0), count(c, 2, 1, 0)]);
+    assert!(stats.drawn.iter().all(|&n| n > 0), "{stats:?}");
     // Without an impact point there is nothing to zoom on.
     let input = SliceInput {
         title: "test",

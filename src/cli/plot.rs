@@ -103,8 +103,9 @@ pub struct SliceArgs {
     /// summary.toml or the snapshot; with --zoom-m, the finest spacing of a graded target].
     #[arg(long, value_name = "W")]
     pub half_width_m: Option<f64>,
-    /// Close-up: the vertical planes through the impact point, x = x_i and y = y_i, in a
-    /// window of this half-size (m) about it (the crater's cross-sections).
+    /// Close-up: the two planes through the impact point that contain the impact axis (x = x_i
+    /// and y = y_i for a vertical impact, y = y_i and z = z_i for one along x), in a window of
+    /// this half-size (m) about it (the crater's cross-sections).
     #[arg(long, value_name = "R")]
     pub zoom_m: Option<f64>,
 }

@@ -1,8 +1,9 @@
 //! Cross-sections of an impact run (the analogue of Fig. 4b of Raducan et al. 2024, Nat. Astron.
 //! 8, 445): the particles within a slab about the x = 0 and the z = 0 plane, coloured by material,
 //! with the outline of the pre-impact body in red and the impact direction at the impact point.
-//! A close-up ([`SliceInput::zoom_m`]) shows instead the two vertical planes through the impact
-//! point, x = x_i and y = y_i, in a window about it: the crater's cross-sections.
+//! A close-up ([`SliceInput::zoom_m`]) shows instead the two planes through the impact point that
+//! contain the impact axis (x = x_i and y = y_i for a vertical impact), in a window about it: the
+//! crater's cross-sections.
 //!
 //! Particles come from a csv snapshot (`docs/diagnostics.md` §1) with the model fields
 //! `initial_x, initial_y, initial_z` (pre-impact positions, `crate::impact::INITIAL_POSITION_FIELDS`)
@@ -228,12 +229,13 @@ pub struct SliceInput<'a> {
     /// Half-width of the slab about each plane (m).
     pub half_width_m: f64,
     /// Half-size of a close-up window about the impact point (m): the panels then show the
-    /// planes x = x_i and y = y_i through it. Needs `impact`.
+    /// two planes through it that contain the impact axis (x = x_i and y = y_i for a vertical
+    /// impact). Needs `impact`.
     pub zoom_m: Option<f64>,
 }
 
-/// What a slice figure drew, per panel (x = 0 plane, z = 0 plane; with a zoom, x = x_i and
-/// y = y_i).
+/// What a slice figure drew, per panel (x = 0 plane, z = 0 plane; with a zoom, the planes
+/// through the impact point along its axis).
 #[derive(Clone, Debug, PartialEq)]
 pub struct SliceStats {
     /// The panels' planes, e.g. "x = 0".
@@ -271,22 +273,27 @@ impl Plane {
     }
 }
 
-/// The panels' planes: x = 0 and z = 0, or with a zoom the vertical planes through the impact
-/// point.
+/// The panels' planes: x = 0 and z = 0, or with a zoom the two planes through the impact point
+/// that contain the coordinate axis nearest the impact direction (x = x_i and y = y_i for a
+/// vertical impact, y = y_i and z = z_i for one along x). That axis is drawn upright, so the
+/// crater opens upwards whichever side of the body was hit.
 fn planes(input: &SliceInput) -> [Plane; 2] {
     match (input.zoom_m, input.impact) {
-        (Some(_), Some(m)) => [
-            Plane {
-                normal: 0,
-                axes: [1, 2],
-                at: m.point_m[0],
-            },
-            Plane {
-                normal: 1,
-                axes: [0, 2],
-                at: m.point_m[1],
-            },
-        ],
+        (Some(_), Some(m)) => {
+            let d = m.direction.map(f64::abs);
+            // Ties go to the later axis, so a direction at 45° in x and z counts as vertical.
+            let up = (0..3).fold(0, |k, j| if d[j] >= d[k] { j } else { k });
+            let [a, b] = match up {
+                0 => [1, 2],
+                1 => [0, 2],
+                _ => [0, 1],
+            };
+            [(a, b), (b, a)].map(|(normal, other)| Plane {
+                normal,
+                axes: [other, up],
+                at: m.point_m[normal],
+            })
+        }
         _ => [
             Plane {
                 normal: 0,
