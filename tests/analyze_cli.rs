@@ -287,3 +287,119 @@ fn launch_distances_from_the_initial_snapshot() {
     let e = String::from_utf8_lossy(&out.stderr);
     assert!(e.contains("--initial"), "{e}");
 }
+
+/// `impact_setup.json` of a run of the `snapshot()` impact: 10 kg at 1 km/s along −z at the
+/// ball's top, by a representation that injected 1.5 m U, in a target of spacing 5 m;
+/// `recorded` adds the projectile's mass and speed and the escape split's tree settings
+/// (softening 2 m, opening angle 0.4), which runs record since 2026-12-21.
+fn impact_setup(recorded: bool) -> String {
+    let (projectile, split) = if recorded {
+        (
+            r#""projectile_mass_kg":10.0,"projectile_speed_ms":1000.0,"#,
+            r#","split_softening_m":2.0,"split_opening_angle":0.4"#,
+        )
+    } else {
+        ("", "")
+    };
+    format!(
+        r#"{{"deposition":{{{projectile}"particles":[0],"absorbing_mass_kg":250000.0,
+"impact_point_m":[0.0,0.0,52.0],"direction":[0.0,0.0,-1.0],"projectile_radius_m":0.1,
+"equivalent_radius_m":3.1,"equivalent_density_kgm3":2000.0,"coupling_ratio":1.0,
+"velocity_change_ms":0.06,"injected_momentum_kgms":[0.0,0.0,-15000.0],"specific_energy_jkg":0.0}},
+"relaxation":null,"reference":{{"mass_kg":1.0e9,"momentum_kgms":[0.0,0.0,-15000.0],
+"angular_momentum_kgm2s":[0.0,0.0,0.0],"kinetic_energy_j":1.0,"internal_energy_j":0.0,
+"gravitational_energy_j":-1.0,"total_energy_j":0.0,"momentum_scale_kgms":15000.0}},
+"removal_radius_m":300.0,"spacing_m":5.0{split}}}"#
+    )
+}
+
+#[test]
+fn a_run_folder_supplies_the_impact_and_the_initial_snapshot() {
+    let dir = tempfile::tempdir().unwrap();
+    let (text, _) = snapshot();
+    fs::write(dir.path().join("snap.csv"), &text).unwrap();
+    let run = dir.path().join("run");
+    fs::create_dir_all(run.join("snapshots")).unwrap();
+    // The pre-impact snapshot: the same particles where they are now.
+    fs::write(run.join("snapshots/00000.csv"), &text).unwrap();
+    fs::write(run.join("impact_setup.json"), impact_setup(true)).unwrap();
+    // By hand: the same impact, injected momentum, initial snapshot, tree and displacement
+    // threshold, and an impact point 2 m below the top (so that it must come from the setup,
+    // not the default).
+    let split = [
+        "--softening-m",
+        "2",
+        "--opening-angle",
+        "0.4",
+        "--displacement-threshold-m",
+        "5",
+    ];
+    let by_hand = [
+        &ANALYZE_SNAP[..],
+        &[
+            "--injected-momentum-kg-m-s",
+            "0,0,-15000",
+            "--initial",
+            "run/snapshots/00000.csv",
+            "--impact-point",
+            "0,0,52",
+            "--crater-ring-m",
+            "5",
+        ],
+        &split,
+    ]
+    .concat();
+    let from_run = [
+        "analyze",
+        "snap.csv",
+        "--run",
+        "run",
+        "--crater-ring-m",
+        "5",
+    ];
+    let a: toml::Table = toml::from_str(&ok(&ejecta(dir.path(), &by_hand))).unwrap();
+    let b: toml::Table = toml::from_str(&ok(&ejecta(dir.path(), &from_run))).unwrap();
+    for key in [
+        "beta",
+        "mass",
+        "cone",
+        "ejecta_origin",
+        "ejecta_launch",
+        "crater",
+        "settings",
+    ] {
+        assert_eq!(a[key], b[key], "{key}");
+    }
+    // The injected momentum counts (β_B differs from the run's without it).
+    let plain: toml::Table = toml::from_str(&ok(&ejecta(dir.path(), &ANALYZE_SNAP))).unwrap();
+    assert!((field(&plain, "beta", "beta_b") - field(&b, "beta", "beta_b") - 0.5).abs() < 1e-9);
+    assert_eq!(b["provenance"]["run"].as_str(), Some("run"));
+    // A flag given as well wins over the run's value.
+    let heavier = [&from_run[..], &["--impactor-mass-kg", "20"]].concat();
+    let c: toml::Table = toml::from_str(&ok(&ejecta(dir.path(), &heavier))).unwrap();
+    assert_eq!(field(&c, "settings", "impactor_mass_kg"), 20.0);
+
+    // A setup from before 2026-12-21 lacks the projectile: the flags are asked for by name.
+    fs::write(run.join("impact_setup.json"), impact_setup(false)).unwrap();
+    let e = fails(&ejecta(dir.path(), &from_run));
+    assert!(e.contains("--impactor-mass-kg") && e.contains("run"), "{e}");
+    let with_flags = [&from_run[..], &ANALYZE_SNAP[2..], &split].concat();
+    let d: toml::Table = toml::from_str(&ok(&ejecta(dir.path(), &with_flags))).unwrap();
+    assert_eq!(a["beta"], d["beta"]);
+    // Without a pre-impact csv snapshot, options that need one are refused, not ignored.
+    fs::remove_file(run.join("snapshots/00000.csv")).unwrap();
+    let e = fails(&ejecta(dir.path(), &with_flags));
+    assert!(
+        e.contains("needs the pre-impact snapshot") && e.contains("--initial"),
+        "{e}"
+    );
+    // A folder that is not a run is named.
+    let e = fails(&ejecta(
+        dir.path(),
+        &["analyze", "snap.csv", "--run", "nowhere"],
+    ));
+    assert!(
+        e.contains("nowhere") && e.contains("impact_setup.json"),
+        "{e}"
+    );
+}

@@ -9,7 +9,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::{in_pool, last_snapshot, opts};
+use common::{ejecta, in_pool, last_snapshot, ok, opts};
 use ejecta::sph::io::checkpoint;
 use ejecta::sph::run::run;
 
@@ -315,4 +315,33 @@ fn tiny_graded_run_conserves_momentum_and_energy() {
     let dep = imp["setup"]["deposition"].as_table().unwrap();
     let m = dep["absorbing_mass_kg"].as_float().unwrap();
     assert!((m / (4.0 * 1760.0 * 64.0) - 1.0).abs() < 0.3, "{m}");
+    // The run records the real projectile and its escape split's settings, so `ejecta analyze
+    // --run` needs no flags and gives the run's own β (β_B net of the representation's excess
+    // momentum), ejected and displaced mass from its last snapshot.
+    assert_eq!(dep["projectile_mass_kg"].as_float(), Some(579.4));
+    assert_eq!(dep["projectile_speed_ms"].as_float(), Some(6144.9));
+    let (last, _) = last_snapshot(&out);
+    let analyze = [
+        "analyze",
+        last.to_str().unwrap(),
+        "--run",
+        out.to_str().unwrap(),
+    ];
+    let a: toml::Table = toml::from_str(&ok(&ejecta(tmp.path(), &analyze))).unwrap();
+    for (section, key, run_key) in [
+        ("beta", "beta_a", "beta_a"),
+        ("beta", "beta_b", "beta_b"),
+        ("mass", "ejected_mass_kg", "ejecta_mass_kg"),
+        ("mass", "displaced_mass_kg", "displaced_mass_kg"),
+    ] {
+        let (got, own) = (
+            a[section][key].as_float().unwrap(),
+            imp[run_key].as_float().unwrap(),
+        );
+        assert!(
+            (got - own).abs() <= 1e-9 * own.abs(),
+            "{key}: {got} against the run's {own}"
+        );
+    }
+    assert!(imp["beta_b"].as_float().unwrap() > 1.0);
 }

@@ -3,10 +3,10 @@
 //! ejecta were launched, and the crater's profile) of one particle snapshot in the csv schema of
 //! `docs/diagnostics.md`, ours or another SPH code's.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use clap::Args;
+use clap::{ArgGroup, Args};
 use serde::Serialize;
 
 use crate::diagnostics::beta::Impact;
@@ -17,6 +17,8 @@ use crate::diagnostics::ejecta::{EscapeSettings, ParticleView, PotentialModel, m
 use crate::diagnostics::evaluate::{Displacement, Settings as EvalSettings, evaluate};
 use crate::diagnostics::launch::{launch_rings, launch_sites};
 use crate::diagnostics::snapshot;
+use crate::impact::ImpactSetup;
+use crate::impact::driver::{IMPACT_SETUP_FILE, read_impact_setup};
 use crate::provenance;
 use crate::sph::gravity::G_SI;
 
@@ -32,23 +34,31 @@ pub enum PotentialArg {
 
 /// Arguments of `ejecta analyze`.
 #[derive(Debug, Args)]
+#[command(group(ArgGroup::new("pre_impact").args(["initial", "run"]).multiple(true)))]
 pub struct AnalyzeArgs {
     /// Particle snapshot (csv with at least x,y,z,vx,vy,vz,mass; see docs/diagnostics.md).
     /// Velocities must be in the frame where the target was at rest before the impact.
     pub snapshot: PathBuf,
-    /// Impactor mass m (kg). Required: it normalises β.
+    /// Output folder of the `ejecta simulate` run the snapshot comes from: its impact_setup.json
+    /// gives the impactor's mass, speed and direction, the impact point and the injected
+    /// momentum, and its snapshots/00000.csv the pre-impact snapshot (--initial). Flags given
+    /// as well take precedence.
+    #[arg(long, value_name = "RUN_DIR")]
+    pub run: Option<PathBuf>,
+    /// Impactor mass m (kg); it normalises β. Required unless --run gives it.
     #[arg(long)]
-    pub impactor_mass_kg: f64,
-    /// Impact speed U relative to the target (m/s). Required.
+    pub impactor_mass_kg: Option<f64>,
+    /// Impact speed U relative to the target (m/s). Required unless --run gives it.
     #[arg(long)]
-    pub impact_speed_m_s: f64,
-    /// Direction of the impactor's velocity, "x,y,z" (any length). Default: straight down, "0,0,-1".
-    #[arg(long, value_name = "X,Y,Z", default_value = "0,0,-1")]
-    pub impact_direction: String,
+    pub impact_speed_m_s: Option<f64>,
+    /// Direction of the impactor's velocity, "x,y,z" (any length). Default: the run's (--run),
+    /// else straight down, "0,0,-1".
+    #[arg(long, value_name = "X,Y,Z")]
+    pub impact_direction: Option<String>,
     /// Momentum the projectile representation put into the target, "x,y,z" (kg m/s), when it
     /// differs from m U: β_B then counts only the target's gain from the ejecta, as a run's own
     /// summary does. For an `ejecta simulate` run it is `deposition.injected_momentum_kgms` in
-    /// the run's impact_setup.json. Default: m U (a resolved projectile).
+    /// the run's impact_setup.json, which --run reads. Default: m U (a resolved projectile).
     #[arg(long, value_name = "X,Y,Z")]
     pub injected_momentum_kg_m_s: Option<String>,
     /// Target mass (kg) used for the mass fractions. Default: the total mass in the snapshot.
@@ -74,42 +84,39 @@ pub struct AnalyzeArgs {
     /// Potential of the bound mass used for the escape speed. Default: tree.
     #[arg(long, value_enum, default_value_t = PotentialArg::Tree)]
     pub potential: PotentialArg,
-    /// Barnes–Hut opening angle for --potential tree. Default 0.5.
-    #[arg(long, default_value_t = 0.5)]
-    pub opening_angle: f64,
-    /// Gravitational softening length (m) for --potential tree. Default 0 (Newtonian).
-    #[arg(long, default_value_t = 0.0)]
-    pub softening_m: f64,
+    /// Barnes–Hut opening angle for --potential tree. Default: the run's (--run), else 0.5.
+    #[arg(long)]
+    pub opening_angle: Option<f64>,
+    /// Gravitational softening length (m) for --potential tree. Default: the run's (--run, its
+    /// gravity's softening), else 0 (Newtonian).
+    #[arg(long)]
+    pub softening_m: Option<f64>,
     /// Pre-impact snapshot with the same particles in the same order: enables the displaced
     /// mass (bound mass moved more than --displacement-threshold-m from its initial position).
     #[arg(long, value_name = "INITIAL.csv")]
     pub initial: Option<PathBuf>,
-    /// Displacement threshold (m). Default: the mean initial particle spacing, mean of
-    /// (m/ρ)^(1/3) over the initial snapshot (needs its density column).
-    #[arg(long, requires = "initial")]
+    /// Displacement threshold (m). Default: the run's (--run, the target's spacing), else the
+    /// mean initial particle spacing, mean of (m/ρ)^(1/3) over the initial snapshot (needs its
+    /// density column).
+    #[arg(long, requires = "pre_impact")]
     pub displacement_threshold_m: Option<f64>,
     /// Impact point "x,y,z" (m) for the launch distances of the ejecta (needs --initial).
-    /// Default: the initial particle farthest along the cone axis (the top of the target for a
-    /// head-on impact from above).
-    #[arg(long, value_name = "X,Y,Z", requires = "initial")]
+    /// Default: the run's (--run), else the initial particle farthest along the cone axis (the
+    /// top of the target for a head-on impact from above).
+    #[arg(long, value_name = "X,Y,Z", requires = "pre_impact")]
     pub impact_point: Option<String>,
     /// Edges (m) of the rings of launch distance for the ejection angle and speed per ring
     /// (`[[ejecta_launch]]`, needs --initial), "r0,r1,…" increasing. Default: the escaping
     /// mass's launch-distance quintiles, from 0 (five rings of equal mass).
-    #[arg(long, value_name = "R0,R1,...", requires = "initial")]
+    #[arg(long, value_name = "R0,R1,...", requires = "pre_impact")]
     pub launch_rings_m: Option<String>,
-    /// Speed bands of `[[ejecta_launch]]`, in the form of --bands.
-    #[arg(
-        long,
-        value_name = "LO:HI,...",
-        default_value = "esc:1,1:10,10:inf",
-        requires = "initial"
-    )]
-    pub launch_bands: String,
+    /// Speed bands of `[[ejecta_launch]]`, in the form of --bands [default: esc:1,1:10,10:inf].
+    #[arg(long, value_name = "LO:HI,...", requires = "pre_impact")]
+    pub launch_bands: Option<String>,
     /// Ring width (m) of the crater profile (`[crater]` and `[[crater_profile]]`, needs
     /// --initial): per ring about the impact axis, the height of the highest slow bound
     /// particle against the initial surface. Off unless given.
-    #[arg(long, requires = "initial")]
+    #[arg(long, requires = "pre_impact")]
     pub crater_ring_m: Option<f64>,
     /// Outer radius (m) of the crater profile. Default: 20 ring widths.
     #[arg(long, requires = "crater_ring_m")]
@@ -270,6 +277,8 @@ struct Provenance {
     snapshot: String,
     snapshot_sha256: String,
     #[serde(skip_serializing_if = "Option::is_none")]
+    run: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     initial_snapshot: Option<String>,
     #[serde(skip_serializing_if = "Option::is_none")]
     time_s: Option<f64>,
@@ -410,27 +419,103 @@ fn launch_summary(
     Ok((Some(origin), launch))
 }
 
+/// What `--run RUN_DIR` reads: the run's impact setup and, when it wrote csv snapshots, its
+/// pre-impact snapshot.
+struct RunImpact {
+    dir: PathBuf,
+    setup: ImpactSetup,
+    initial: Option<PathBuf>,
+}
+
+impl RunImpact {
+    fn read(dir: &Path) -> Result<RunImpact> {
+        let setup = read_impact_setup(dir).with_context(|| {
+            format!(
+                "--run {}: not an `ejecta simulate` impact run",
+                dir.display()
+            )
+        })?;
+        let initial = dir.join("snapshots").join("00000.csv");
+        Ok(RunImpact {
+            dir: dir.to_path_buf(),
+            setup,
+            initial: initial.is_file().then_some(initial),
+        })
+    }
+}
+
 /// Runs `ejecta analyze`.
 pub fn run(args: &AnalyzeArgs) -> Result<()> {
+    let run = args.run.as_deref().map(RunImpact::read).transpose()?;
+    let initial_path = args
+        .initial
+        .clone()
+        .or_else(|| run.as_ref().and_then(|r| r.initial.clone()));
+    if initial_path.is_none()
+        && let Some(r) = &run
+    {
+        for (given, flag) in [
+            (
+                args.displacement_threshold_m.is_some(),
+                "--displacement-threshold-m",
+            ),
+            (args.impact_point.is_some(), "--impact-point"),
+            (args.launch_rings_m.is_some(), "--launch-rings-m"),
+            (args.launch_bands.is_some(), "--launch-bands"),
+            (args.crater_ring_m.is_some(), "--crater-ring-m"),
+        ] {
+            if given {
+                bail!(
+                    "{flag} needs the pre-impact snapshot: {} has no snapshots/00000.csv, give \
+                     --initial",
+                    r.dir.display()
+                );
+            }
+        }
+    }
     if let Some(out) = &args.out {
-        let mut inputs: Vec<&std::path::Path> = vec![&args.snapshot];
-        if let Some(i) = &args.initial {
+        let mut inputs: Vec<&Path> = vec![&args.snapshot];
+        if let Some(i) = &initial_path {
             inputs.push(i);
         }
         crate::provenance::ensure_distinct(out, &inputs)?;
     }
-    let dir = parse_vec3("impact-direction", &args.impact_direction)?;
+    let dep = run.as_ref().map(|r| &r.setup.deposition);
+    let needs_run = |flag: &str| match &run {
+        Some(r) => format!(
+            "give {flag}: {} of {} does not record it (runs before 2026-12-21)",
+            IMPACT_SETUP_FILE,
+            r.dir.display()
+        ),
+        None => format!("{flag} is required (or --run RUN_DIR of an `ejecta simulate` run)"),
+    };
+    let impactor_mass_kg = args
+        .impactor_mass_kg
+        .or(dep.and_then(|d| d.projectile_mass_kg))
+        .with_context(|| needs_run("--impactor-mass-kg"))?;
+    let impact_speed_m_s = args
+        .impact_speed_m_s
+        .or(dep.and_then(|d| d.projectile_speed_ms))
+        .with_context(|| needs_run("--impact-speed-m-s"))?;
+    let dir = match (&args.impact_direction, dep) {
+        (Some(t), _) => parse_vec3("impact-direction", t)?,
+        (None, Some(d)) => d.direction,
+        (None, None) => [0.0, 0.0, -1.0],
+    };
     let n_dir = dir.iter().map(|c| c * c).sum::<f64>().sqrt();
-    if !(args.impact_speed_m_s.is_finite() && args.impact_speed_m_s > 0.0) {
-        bail!("--impact-speed-m-s {} must be > 0", args.impact_speed_m_s);
+    if !(impact_speed_m_s.is_finite() && impact_speed_m_s > 0.0) {
+        bail!("--impact-speed-m-s {impact_speed_m_s} must be > 0");
     }
-    let u = dir.map(|c| args.impact_speed_m_s * c / n_dir);
+    let u = dir.map(|c| impact_speed_m_s * c / n_dir);
     let axis = match &args.cone_axis {
         Some(t) => parse_vec3("cone-axis", t)?,
         None => dir.map(|c| 0.0 - c),
     };
     let bands = parse_bands("bands", &args.bands)?;
-    let launch_bands = parse_bands("launch-bands", &args.launch_bands)?;
+    let launch_bands = parse_bands(
+        "launch-bands",
+        args.launch_bands.as_deref().unwrap_or("esc:1,1:10,10:inf"),
+    )?;
     let ring_edges = args
         .launch_rings_m
         .as_deref()
@@ -442,10 +527,19 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
         velocity_ms: &snap.velocity_ms,
         mass_kg: &snap.mass_kg,
     };
+    let setup = run.as_ref().map(|r| &r.setup);
+    let opening_angle = args
+        .opening_angle
+        .or(setup.and_then(|s| s.split_opening_angle))
+        .unwrap_or(0.5);
+    let softening_m = args
+        .softening_m
+        .or(setup.and_then(|s| s.split_softening_m))
+        .unwrap_or(0.0);
     let potential = match args.potential {
         PotentialArg::Tree => PotentialModel::Tree {
-            opening_angle: args.opening_angle,
-            softening_m: args.softening_m,
+            opening_angle,
+            softening_m,
         },
         PotentialArg::PointMass => PotentialModel::PointMass,
     };
@@ -454,17 +548,17 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
         g: G_SI,
         max_iterations: 50,
     };
-    let injected = args
-        .injected_momentum_kg_m_s
-        .as_deref()
-        .map(|t| parse_vec3("injected-momentum-kg-m-s", t))
-        .transpose()?;
+    let injected = match (&args.injected_momentum_kg_m_s, dep) {
+        (Some(t), _) => Some(parse_vec3("injected-momentum-kg-m-s", t)?),
+        (None, Some(d)) => Some(d.injected_momentum_kgms),
+        (None, None) => None,
+    };
     let impact = Impact {
-        impactor_mass_kg: args.impactor_mass_kg,
+        impactor_mass_kg,
         impact_velocity_ms: u,
         initial_target_velocity_ms: [0.0; 3],
         excess_momentum_kgms: match injected {
-            Some(p) => [0, 1, 2].map(|k| p[k] - args.impactor_mass_kg * u[k]),
+            Some(p) => [0, 1, 2].map(|k| p[k] - impactor_mass_kg * u[k]),
             None => [0.0; 3],
         },
     };
@@ -473,10 +567,11 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
     if !(target_mass.is_finite() && target_mass > 0.0) {
         bail!("--target-mass-kg {target_mass} must be > 0");
     }
-    let initial = match &args.initial {
+    let initial = match &initial_path {
         Some(path) => {
             let init = snapshot::read(path)?;
-            let threshold = match (args.displacement_threshold_m, &init.density_kgm3) {
+            let given = args.displacement_threshold_m.or(setup.map(|s| s.spacing_m));
+            let threshold = match (given, &init.density_kgm3) {
                 (Some(t), _) => t,
                 (None, Some(rho)) => mean_spacing_m(&init.mass_kg, rho)
                     .with_context(|| format!("particle spacing of {}", path.display()))?,
@@ -492,6 +587,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
     let threshold = initial.as_ref().map(|i| i.1);
     let impact_point = match (&args.impact_point, &initial) {
         (Some(t), _) => Some(parse_vec3("impact-point", t)?),
+        (None, Some(_)) if dep.is_some() => dep.map(|d| d.impact_point_m),
         (None, Some((x0, _))) => x0
             .iter()
             .copied()
@@ -574,17 +670,18 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
             created_utc: provenance::now_utc_rfc3339(),
             snapshot: args.snapshot.display().to_string(),
             snapshot_sha256: provenance::sha256_file(&args.snapshot)?,
-            initial_snapshot: args.initial.as_ref().map(|p| p.display().to_string()),
+            run: args.run.as_ref().map(|p| p.display().to_string()),
+            initial_snapshot: initial_path.as_ref().map(|p| p.display().to_string()),
             time_s: args.time_s,
         },
         settings: Settings {
-            impactor_mass_kg: args.impactor_mass_kg,
+            impactor_mass_kg,
             impact_velocity_m_s: u,
             cone_axis: axis,
             plane_half_width_deg: args.plane_half_width_deg,
             potential: args.potential,
-            opening_angle: args.opening_angle,
-            softening_m: args.softening_m,
+            opening_angle,
+            softening_m,
             displacement_threshold_m: threshold,
             injected_momentum_kg_m_s: injected,
         },

@@ -36,7 +36,8 @@ pub enum Command {
     /// Draw figures: corner plots of posteriors, and slices and cone angles of impact runs.
     Plot(plot::PlotArgs),
     /// Impact diagnostics (β, ejected mass, cone angle, shape) of one particle snapshot.
-    Analyze(analyze::AnalyzeArgs),
+    // Boxed: its options make it twice the size of the next variant.
+    Analyze(Box<analyze::AnalyzeArgs>),
     /// Plan, run (locally or on SLURM, resumable) and collect campaigns of SPH runs.
     Campaign(campaign::CampaignArgs),
     /// Write a snapshot from a run's checkpoint (a look at a run in progress).

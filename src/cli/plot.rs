@@ -6,7 +6,6 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
 use inference::plot::corner::{CornerOptions, Series, corner_plot};
 
-use crate::impact::ImpactSetup;
 use crate::invert::obsfile::ObsFile;
 use crate::plot::cone::{ConeSeries, NAMED_QUANTITIES, cone_figure, observed_cones};
 use crate::plot::energy::{Budget, energy_figure};
@@ -360,8 +359,7 @@ fn slice(args: &SliceArgs) -> Result<()> {
             )
         })
         .or_else(|| {
-            let text = std::fs::read_to_string(&setup_path).ok()?;
-            let setup: ImpactSetup = serde_json::from_str(&text).ok()?;
+            let setup = crate::impact::driver::read_impact_setup(&args.run_dir).ok()?;
             marker(setup.deposition.impact_point_m, setup.deposition.direction)
         });
     if impact.is_none() {

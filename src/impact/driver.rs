@@ -54,6 +54,15 @@ pub struct ImpactSetup {
     pub removal_radius_m: f64,
     /// Initial particle spacing (m): the displacement threshold.
     pub spacing_m: f64,
+    /// Softening (m) of the tree potential in the run's escape split (the gravity's), so that
+    /// `ejecta analyze --run` splits as the run does. `None` in setups written before
+    /// 2026-12-21.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub split_softening_m: Option<f64>,
+    /// Opening angle of that tree (`[impact.diagnostics] opening_angle`). `None` before
+    /// 2026-12-21.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub split_opening_angle: Option<f64>,
 }
 
 /// The `[impact]` part of `summary.toml`.
@@ -95,6 +104,17 @@ pub const IMPACT_SETUP_FILE: &str = "impact_setup.json";
 
 fn setup_path(dir: &Path) -> PathBuf {
     dir.join(IMPACT_SETUP_FILE)
+}
+
+/// Reads the [`ImpactSetup`] a run wrote into its folder `dir` at t = 0.
+pub fn read_impact_setup(dir: &Path) -> Result<ImpactSetup, PhaseError> {
+    let path = setup_path(dir);
+    let err = |message: String| PhaseError::Setup {
+        path: path.clone(),
+        message,
+    };
+    let text = std::fs::read_to_string(&path).map_err(|e| err(e.to_string()))?;
+    serde_json::from_str(&text).map_err(|e| err(e.to_string()))
 }
 
 /// Largest distance of a particle from the centre of mass (m).
@@ -164,6 +184,8 @@ impl RunPhases {
                     reference: sim.conserved(),
                     removal_radius_m: spec.removal.radius_factor * radius,
                     spacing_m: spacing,
+                    split_softening_m: Some(gravity_constants(&scenario.gravity).1),
+                    split_opening_angle: Some(spec.diagnostics.opening_angle),
                 };
                 let path = setup_path(dir);
                 let text = serde_json::to_string_pretty(&setup).map_err(|e| PhaseError::Setup {
@@ -206,14 +228,7 @@ impl RunPhases {
         }
         let impact = match &scenario.impact {
             Some(spec) => {
-                let path = setup_path(dir);
-                let err = |message: String| PhaseError::Setup {
-                    path: path.clone(),
-                    message,
-                };
-                let text = std::fs::read_to_string(&path).map_err(|e| err(e.to_string()))?;
-                let setup: ImpactSetup =
-                    serde_json::from_str(&text).map_err(|e| err(e.to_string()))?;
+                let setup = read_impact_setup(dir)?;
                 let mut phase = ImpactPhase::new(spec, setup, scenario, dir);
                 phase.recorder.resume(sim.time_s)?;
                 Some(phase)

@@ -96,6 +96,13 @@ fn default_projectile_density() -> f64 {
 /// What [`deposit`] did (written to `summary.toml`).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Deposition {
+    /// Mass m of the real projectile (kg), which normalises β. `None` in setups written before
+    /// 2026-12-21, which did not record it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub projectile_mass_kg: Option<f64>,
+    /// Speed U of the real projectile (m/s), along `direction`. `None` before 2026-12-21.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub projectile_speed_ms: Option<f64>,
     /// Indices of the particles that absorbed the projectile.
     pub particles: Vec<usize>,
     /// Their mass before the merger (kg).
@@ -294,6 +301,8 @@ pub fn deposit(p: &mut Particles, spec: &ProjectileSpec) -> Deposition {
         }
     }
     Deposition {
+        projectile_mass_kg: Some(m),
+        projectile_speed_ms: Some(spec.speed_ms),
         particles: chosen,
         absorbing_mass_kg: m_abs,
         impact_point_m: point,
