@@ -40,9 +40,10 @@ pub struct AnalyzeArgs {
     /// Velocities must be in the frame where the target was at rest before the impact.
     pub snapshot: PathBuf,
     /// Output folder of the `ejecta simulate` run the snapshot comes from: its impact_setup.json
-    /// gives the impactor's mass, speed and direction, the impact point and the injected
-    /// momentum, and its snapshots/00000.csv the pre-impact snapshot (--initial). Flags given
-    /// as well take precedence.
+    /// gives the impactor's mass, speed and direction, the impact point, the injected momentum,
+    /// the escape split's tree settings and the displacement threshold, and its
+    /// snapshots/00000.csv the pre-impact snapshot (--initial), so that the summary repeats the
+    /// run's own diagnostics. Flags given as well take precedence.
     #[arg(long, value_name = "RUN_DIR")]
     pub run: Option<PathBuf>,
     /// Impactor mass m (kg); it normalises β. Required unless --run gives it.
@@ -480,7 +481,8 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
         }
         crate::provenance::ensure_distinct(out, &inputs)?;
     }
-    let dep = run.as_ref().map(|r| &r.setup.deposition);
+    let setup = run.as_ref().map(|r| &r.setup);
+    let dep = setup.map(|s| &s.deposition);
     let needs_run = |flag: &str| match &run {
         Some(r) => format!(
             "give {flag}: {} of {} does not record it (runs before 2026-12-21)",
@@ -527,7 +529,6 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
         velocity_ms: &snap.velocity_ms,
         mass_kg: &snap.mass_kg,
     };
-    let setup = run.as_ref().map(|r| &r.setup);
     let opening_angle = args
         .opening_angle
         .or(setup.and_then(|s| s.split_opening_angle))
@@ -585,14 +586,14 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
         None => None,
     };
     let threshold = initial.as_ref().map(|i| i.1);
-    let impact_point = match (&args.impact_point, &initial) {
-        (Some(t), _) => Some(parse_vec3("impact-point", t)?),
-        (None, Some(_)) if dep.is_some() => dep.map(|d| d.impact_point_m),
-        (None, Some((x0, _))) => x0
+    let impact_point = match (&args.impact_point, &initial, dep) {
+        (Some(t), _, _) => Some(parse_vec3("impact-point", t)?),
+        (None, Some(_), Some(d)) => Some(d.impact_point_m),
+        (None, Some((x0, _)), None) => x0
             .iter()
             .copied()
             .max_by(|a, b| dot(*a, axis).total_cmp(&dot(*b, axis))),
-        (None, None) => None,
+        (None, None, _) => None,
     };
     let settings = EvalSettings {
         escape,

@@ -275,8 +275,8 @@ impl Plane {
 
 /// The panels' planes: x = 0 and z = 0, or with a zoom the two planes through the impact point
 /// that contain the coordinate axis nearest the impact direction (x = x_i and y = y_i for a
-/// vertical impact, y = y_i and z = z_i for one along x). That axis is drawn upright, so the
-/// crater opens upwards whichever side of the body was hit.
+/// vertical impact, y = y_i and z = z_i for one along x). That axis is drawn upright, as z is
+/// for a vertical impact.
 fn planes(input: &SliceInput) -> [Plane; 2] {
     match (input.zoom_m, input.impact) {
         (Some(_), Some(m)) => {
