@@ -393,6 +393,9 @@ fn a_run_folder_supplies_the_impact_and_the_initial_snapshot() {
         e.contains("needs the pre-impact snapshot") && e.contains("--initial"),
         "{e}"
     );
+    // Without --run the impactor is asked for.
+    let e = fails(&ejecta(dir.path(), &["analyze", "snap.csv"]));
+    assert!(e.contains("--impactor-mass-kg is required"), "{e}");
     // A folder that is not a run is named.
     let e = fails(&ejecta(
         dir.path(),
