@@ -175,6 +175,106 @@ fn plan_run_collect_gives_one_ok_row_per_run() {
 }
 
 #[test]
+fn tabulate_tables_run_folders_as_collect_does_and_names_what_is_missing() {
+    let dir = setup(60, 3);
+    let d = dir.path();
+    let collected = plan_run_collect(d, "c");
+    let (ch, crows) = read_table(&collected);
+    let runs = ["c/runs/0002", "c/runs/0000", "c/runs/0001"];
+    let mut args = vec!["campaign", "tabulate"];
+    args.extend(runs);
+    args.extend([
+        "--no-impact-columns",
+        "--column",
+        "rho_left=settings.initial[0].left.density_kgm3",
+        "--column",
+        "kinetic_energy_j=run.last.kinetic_energy_j",
+        "--out",
+        "tab.csv",
+    ]);
+    ok(&ejecta(d, &args));
+    let (th, trows) = read_table(&d.join("tab.csv"));
+    assert_eq!(
+        th[..4],
+        ["id", "rho_left", "kinetic_energy_j", "status"].map(String::from)
+    );
+    assert_eq!(trows.len(), 3);
+    // Rows in the order given, each equal to collect's row of that run (the parameter read
+    // back from the run's own settings).
+    for (row, run) in trows.iter().zip(runs) {
+        let id = &run[run.len() - 4..];
+        let c = crows.iter().find(|r| r[0] == id).unwrap();
+        assert_eq!(row[0], id);
+        for name in ["rho_left", "kinetic_energy_j", "git_commit", "wall_time_s"] {
+            assert_eq!(row[col(&th, name)], c[col(&ch, name)], "{name} of {id}");
+        }
+        assert_eq!(row[col(&th, "status")], "ok");
+        assert!(row[col(&th, "scenario")].ends_with("scenario.toml"));
+        assert_eq!(row[col(&th, "scenario_sha256")].len(), 64);
+    }
+    // The table plots.
+    ok(&ejecta(
+        d,
+        &[
+            "plot",
+            "runs",
+            "tab.csv",
+            "--x",
+            "rho_left",
+            "--y",
+            "kinetic_energy_j",
+        ],
+    ));
+    assert!(d.join("runs_kinetic_energy_j_vs_rho_left.png").is_file());
+
+    // A shock tube has no impact columns; an unfinished folder has no report; the table is
+    // not written in either case.
+    let e = fails(&ejecta(
+        d,
+        &["campaign", "tabulate", "c/runs/0000", "--out", "impact.csv"],
+    ));
+    assert!(
+        e.contains("c/runs/0000/summary.toml")
+            && e.contains("target.boulder_volume_fraction")
+            && e.contains("--no-impact-columns"),
+        "{e}"
+    );
+    std::fs::create_dir_all(d.join("c/runs/unfinished")).unwrap();
+    let e = fails(&ejecta(
+        d,
+        &[
+            "campaign",
+            "tabulate",
+            "c/runs/0000",
+            "c/runs/unfinished",
+            "--no-impact-columns",
+            "--column",
+            "steps=run.steps",
+            "--out",
+            "impact.csv",
+        ],
+    ));
+    assert!(
+        e.contains("unfinished") && e.contains("has not finished"),
+        "{e}"
+    );
+    assert!(!d.join("impact.csv").exists());
+    let e = fails(&ejecta(
+        d,
+        &[
+            "campaign",
+            "tabulate",
+            "c/runs/0000",
+            "--column",
+            "steps",
+            "--out",
+            "x.csv",
+        ],
+    ));
+    assert!(e.contains("--column") && e.contains("NAME=KEY"), "{e}");
+}
+
+#[test]
 fn a_campaign_killed_mid_run_resumes_to_the_uninterrupted_result() {
     let dir = setup(1000, 3);
     let reference = plan_run_collect(dir.path(), "reference");

@@ -13,6 +13,7 @@ pub mod plan;
 pub mod runner;
 pub mod slurm;
 pub mod spec;
+pub mod tabulate;
 
 use std::path::{Path, PathBuf};
 
@@ -99,6 +100,14 @@ pub enum CampaignError {
         path: PathBuf,
         /// 1-based data row (0 for the header).
         row: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// A run folder given to `tabulate` cannot be tabled.
+    #[error("{}: {message}", path.display())]
+    RunFolder {
+        /// The run folder or its summary.
+        path: PathBuf,
         /// What is wrong.
         message: String,
     },

@@ -6,9 +6,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 
 use crate::campaign::plan::{CampaignDir, plan};
-use crate::campaign::runner::{LocalOptions, Outcome, run_local, run_one};
+use crate::campaign::runner::{LocalOptions, Outcome, SUMMARY_FILE, run_local, run_one};
 use crate::campaign::slurm::{SlurmOptions, submit, write_job_file};
-use crate::campaign::{collect, run_dir, run_id};
+use crate::campaign::{collect, run_dir, run_id, tabulate};
 
 /// Plan, run and collect campaigns of SPH runs (see docs/campaigns.md).
 #[derive(Debug, clap::Args)]
@@ -58,6 +58,26 @@ pub enum CampaignCommand {
         /// Run it again if it failed before (default: a failed run is left as it is).
         #[arg(long)]
         retry_failed: bool,
+    },
+    /// Write a table of finished runs made outside a campaign (any `ejecta simulate` output
+    /// folders): one row per folder with the β, ejected-mass, cone and target columns of its
+    /// `summary.toml`, any `--column`, and provenance; for `ejecta plot runs` and `ejecta train`.
+    Tabulate {
+        /// Run folders, each with the `summary.toml` of a finished run; rows follow this order
+        /// and each row's id is the folder's name (which must be unique).
+        #[arg(required = true, value_name = "RUN_DIR")]
+        runs: Vec<PathBuf>,
+        /// Another column, repeatable: `NAME=KEY`, KEY a dotted key path into `summary.toml`,
+        /// e.g. `cohesion_pa=settings.materials.matrix.solid.strength.cohesion_pa` or
+        /// `target_seed=settings.initial[0].target.seed`.
+        #[arg(long = "column", value_name = "NAME=KEY")]
+        columns: Vec<String>,
+        /// Only the `--column`s, without the impact columns (for runs that are not impacts).
+        #[arg(long)]
+        no_impact_columns: bool,
+        /// Table to write (CSV).
+        #[arg(long, value_name = "TABLE.csv")]
+        out: PathBuf,
     },
     /// Write `DIR/submit.sbatch`, a SLURM job array over the pending runs.
     Slurm {
@@ -226,6 +246,31 @@ pub fn run(args: &CampaignArgs) -> Result<()> {
                 println!("{id}");
                 eprintln!("submitted job {id}");
             }
+        }
+        CampaignCommand::Tabulate {
+            runs,
+            columns,
+            no_impact_columns,
+            out,
+        } => {
+            let extra = columns
+                .iter()
+                .map(|c| tabulate::Column::parse(c))
+                .collect::<Result<Vec<_>, _>>()
+                .map_err(|e| anyhow::anyhow!("--column {e}"))?;
+            let columns =
+                tabulate::columns(!no_impact_columns, &extra).map_err(anyhow::Error::msg)?;
+            let summaries: Vec<PathBuf> = runs.iter().map(|r| r.join(SUMMARY_FILE)).collect();
+            let inputs: Vec<&Path> = summaries.iter().map(PathBuf::as_path).collect();
+            crate::provenance::ensure_distinct(out, &inputs)?;
+            let table = tabulate::tabulate(runs, &columns)?;
+            crate::provenance::write_atomic(out, &collect::render(&table)?)?;
+            eprintln!(
+                "wrote {}: {} runs, {} columns",
+                out.display(),
+                table.rows.len(),
+                columns.len()
+            );
         }
         CampaignCommand::Collect {
             dir,

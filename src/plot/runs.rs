@@ -496,39 +496,71 @@ fn draw_main(
     } else {
         padded(range(ys.iter()), 0.05)
     };
+    let fractions: Vec<(f64, f64)> = (0..p.x.len())
+        .map(|i| {
+            (
+                (tx(p.x[i]) - xlo) / (xhi - xlo),
+                (ty(p.y[i]) - yspan.0) / (yspan.1 - yspan.0),
+            )
+        })
+        .collect();
+    let legend = legend_corner(&fractions, if band.is_some() { 4 } else { 1 });
     let (ylo, yhi) = (unty(yspan.0), unty(yspan.1));
     let (xlo, xhi) = (untx(xlo), untx(xhi));
     let band = band.as_deref();
+    let frame = Frame {
+        y_floor: ylo,
+        band,
+        legend,
+    };
     match (fig.log.x, fig.log.y) {
-        (false, false) => draw_chart(area, fig, crange, xlo..xhi, ylo..yhi, ylo, band),
-        (true, false) => draw_chart(
-            area,
-            fig,
-            crange,
-            (xlo..xhi).log_scale(),
-            ylo..yhi,
-            ylo,
-            band,
-        ),
-        (false, true) => draw_chart(
-            area,
-            fig,
-            crange,
-            xlo..xhi,
-            (ylo..yhi).log_scale(),
-            ylo,
-            band,
-        ),
+        (false, false) => draw_chart(area, fig, crange, xlo..xhi, ylo..yhi, frame),
+        (true, false) => draw_chart(area, fig, crange, (xlo..xhi).log_scale(), ylo..yhi, frame),
+        (false, true) => draw_chart(area, fig, crange, xlo..xhi, (ylo..yhi).log_scale(), frame),
         (true, true) => draw_chart(
             area,
             fig,
             crange,
             (xlo..xhi).log_scale(),
             (ylo..yhi).log_scale(),
-            ylo,
-            band,
+            frame,
         ),
     }
+}
+
+/// What [`draw_chart`] draws besides the points: the lowest value of the vertical axis (where
+/// error bars are cut), the Cheng band, and the legend's corner.
+struct Frame<'a> {
+    y_floor: f64,
+    band: Option<&'a [BandSample]>,
+    legend: SeriesLabelPosition,
+}
+
+/// The plot corner for a legend of `rows` entries with the fewest points under it, from the
+/// points' positions as fractions of the axes (0 at the left and bottom), so that the legend
+/// hides no run where a free corner exists. The legend box is taken as 45 % of the width and
+/// 6 % of the height per entry plus 4 %; ties go to the first of upper left, upper right,
+/// lower left, lower right.
+fn legend_corner(fractions: &[(f64, f64)], rows: usize) -> SeriesLabelPosition {
+    let (w, h) = (0.45, 0.06 * rows as f64 + 0.04);
+    let under = |left: bool, upper: bool| {
+        fractions
+            .iter()
+            .filter(|(fx, fy)| {
+                (if left { *fx <= w } else { *fx >= 1.0 - w })
+                    && (if upper { *fy >= 1.0 - h } else { *fy <= h })
+            })
+            .count()
+    };
+    [
+        (SeriesLabelPosition::UpperLeft, true, true),
+        (SeriesLabelPosition::UpperRight, false, true),
+        (SeriesLabelPosition::LowerLeft, true, false),
+        (SeriesLabelPosition::LowerRight, false, false),
+    ]
+    .into_iter()
+    .min_by_key(|&(_, left, upper)| under(left, upper))
+    .map_or(SeriesLabelPosition::UpperLeft, |(corner, _, _)| corner)
 }
 
 /// The maps from a value to its axis-scale coordinate and back (log10 on a log axis).
@@ -564,7 +596,7 @@ struct BandSample {
     centre: f64,
 }
 
-/// Draws the chart; `y_floor` is the lower end of the vertical axis, where error bars that reach
+/// Draws the chart; `frame.y_floor` is the lower end of the vertical axis, where error bars that reach
 /// below it are cut.
 fn draw_chart<X, Y>(
     area: &DrawingArea<BitMapBackend, Shift>,
@@ -572,8 +604,7 @@ fn draw_chart<X, Y>(
     crange: Option<ColourScale>,
     x_axis: X,
     y_axis: Y,
-    y_floor: f64,
-    band: Option<&[BandSample]>,
+    frame: Frame,
 ) -> Result<(), RunsPlotError>
 where
     X: AsRangedCoord<Value = f64>,
@@ -582,6 +613,11 @@ where
     Y::CoordDescType: Ranged<ValueType = f64> + ValueFormatter<f64>,
 {
     let p = fig.points;
+    let Frame {
+        y_floor,
+        band,
+        legend,
+    } = frame;
     let xfmt = |v: &f64| label(*v);
     let yfmt = |v: &f64| label(*v);
     let scale = |log: bool| if log { " [log axis]" } else { "" };
@@ -680,7 +716,7 @@ where
         .legend(move |(x, y)| Circle::new((x + 9, y), 5, legend_fill.filled()));
     chart
         .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
+        .position(legend)
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK.mix(0.4))
         .label_font(("sans-serif", 14))
@@ -782,6 +818,23 @@ mod tests {
         let lin = ColourScale::of(&[1.0, 50.0]);
         assert!(!lin.log);
         assert!((lin.fraction(25.5) - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_legend_goes_to_a_corner_without_points() {
+        // A point in the upper left (as β of a run without boulders, highest at the left).
+        let pts = [(0.0, 0.95), (0.3, 0.5), (0.9, 0.1)];
+        assert_eq!(legend_corner(&pts, 1), SeriesLabelPosition::UpperRight);
+        // Points in both upper corners and the lower right.
+        let pts = [(0.1, 0.95), (0.9, 0.95), (0.9, 0.05)];
+        assert_eq!(legend_corner(&pts, 1), SeriesLabelPosition::LowerLeft);
+        // Four legend rows reach lower: a point at 0.75 of the height is under them.
+        let pts = [(0.1, 0.75), (0.9, 0.95), (0.9, 0.05)];
+        assert_eq!(legend_corner(&pts, 1), SeriesLabelPosition::UpperLeft);
+        assert_eq!(legend_corner(&pts, 4), SeriesLabelPosition::LowerLeft);
+        // Points everywhere: the fewest, first corner on ties.
+        let pts = [(0.1, 0.9), (0.9, 0.9), (0.1, 0.1), (0.9, 0.1)];
+        assert_eq!(legend_corner(&pts, 1), SeriesLabelPosition::UpperLeft);
     }
 
     #[test]
