@@ -295,7 +295,41 @@ fn graded_example_takes_fine_boulders_near_the_impact_point() {
         .map(|b| b.diameter_m)
         .fold(0.0, f64::max);
     assert!(largest[0] >= nearest_max);
+    // The boulder fraction in spheres of 1/8 … 1/3 of the semi-axis about the site, against
+    // the particles' own volumes (mass / density at build).
+    let radii: Vec<f64> = t
+        .boulder_fraction_near_site
+        .iter()
+        .map(|s| s.radius_m)
+        .collect();
+    assert_eq!(radii, [88.5 / 8.0, 88.5 / 6.0, 88.5 / 4.0, 88.5 / 3.0]);
+    for s in &t.boulder_fraction_near_site {
+        let (mut b, mut all) = (0.0, 0.0);
+        for i in 0..p.len() {
+            let x = p.position_m[i];
+            if (x[0] - 88.5).hypot(x[1]).hypot(x[2]) < s.radius_m {
+                let v = p.mass_kg[i] / p.density_kgm3[i];
+                all += v;
+                if usize::from(p.material[i]) == boulder {
+                    b += v;
+                }
+            }
+        }
+        let f = s.boulder_volume_fraction;
+        assert!(
+            (f - b / all).abs() < 1e-9,
+            "{f} against {} at {} m",
+            b / all,
+            s.radius_m
+        );
+        assert!(f > 0.0 && f < 1.0);
+    }
     let text = toml::to_string(t).unwrap();
+    assert_eq!(
+        text.matches("[[boulder_fraction_near_site]]").count(),
+        4,
+        "{text}"
+    );
     assert_eq!(text.matches("[[boulders_near_site]]").count(), 5, "{text}");
     assert_eq!(text.matches("[[largest_boulders_near_site]]").count(), 5);
 

@@ -366,6 +366,23 @@ impl Target {
         near.sort_by(|a, b| a.gap_m.total_cmp(&b.gap_m));
         near
     }
+
+    /// The boulder volume fraction of the particles within `radius_m` of `point_m` (each
+    /// particle's volume its mass over its material's density), or `None` if no particle lies
+    /// there. Realizations at one global fraction differ in this near the impact site.
+    pub fn boulder_fraction_within(&self, point_m: [f64; 3], radius_m: f64) -> Option<f64> {
+        let (mut boulder, mut all) = (0.0, 0.0);
+        for (i, x) in self.positions_m.iter().enumerate() {
+            if distance2_m2(*x, point_m) < radius_m * radius_m {
+                let v = self.masses_kg[i] / self.material_density_kgm3[self.material[i] as usize];
+                all += v;
+                if self.material[i] == BOULDER {
+                    boulder += v;
+                }
+            }
+        }
+        (all > 0.0).then(|| boulder / all)
+    }
 }
 
 /// The particles of a built target, before its budgets are summed.
@@ -737,6 +754,14 @@ mod tests {
         assert!(f_zone > 0.3 - half_small - 0.02, "zone fraction {f_zone}");
         assert!((t.boulder_volume_fraction - 0.3).abs() < 5e-3);
         assert_eq!(t, build(&spec).unwrap());
+        // The fraction about a point, from the particles: the zone's over the zone, the
+        // whole target's over a sphere holding it, nothing where no particle is.
+        let about = |x: [f64; 3], r: f64| t.boulder_fraction_within(x, r);
+        let f = about(z.centre_m, z.radius_m).unwrap();
+        assert!((f - f_zone).abs() < 1e-9, "{f} against the zone's {f_zone}");
+        let f = about([0.0; 3], 1e3).unwrap();
+        assert!((f - t.boulder_volume_fraction).abs() < 1e-12, "{f}");
+        assert_eq!(about([1e4, 0.0, 0.0], 1.0), None);
         // Without the zone nothing below D_min is placed (so the test can fail).
         let mut plain = spec.clone();
         plain.fine_boulders = None;

@@ -48,10 +48,30 @@ pub struct TargetSummary {
     /// `site_m`, largest first (at most [`NEAR_SITE_BOULDERS`]): what a crater may run into.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub largest_boulders_near_site: Vec<NearBoulder>,
+    /// The boulder volume fraction within spheres about `site_m` of [`SITE_SPHERES`] times the
+    /// largest semi-axis, for targets with boulders: how much rock the crater meets, which
+    /// differs between realizations of one global fraction.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub boulder_fraction_near_site: Vec<SiteFraction>,
 }
 
 /// How many boulders each of the summary's lists about the impact site holds.
 pub const NEAR_SITE_BOULDERS: usize = 5;
+
+/// Radii of the spheres of [`TargetSummary::boulder_fraction_near_site`], in units of the
+/// largest semi-axis: 11, 15, 22 and 30 m on Dimorphos, from the crater's radius in the
+/// boulder runs of docs/validation.md §8 (5–12 m at s0 = 2 m) to the third of the semi-axis
+/// that bounds the boulder lists.
+pub const SITE_SPHERES: [f64; 4] = [1.0 / 8.0, 1.0 / 6.0, 1.0 / 4.0, 1.0 / 3.0];
+
+/// The boulder volume fraction within a sphere about the impact site.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct SiteFraction {
+    /// Sphere radius (m).
+    pub radius_m: f64,
+    /// Boulder volume over all particle volume within it.
+    pub boulder_volume_fraction: f64,
+}
 
 /// Sets the EOS reference density of `mat` to the grain density and returns the factor by
 /// which it changed (1 for a gas).
@@ -120,6 +140,20 @@ pub(crate) fn generate(
         .or(spec.grading.as_ref().map(|g| g.centre_m));
     let largest_semi_axis_m = spec.semi_axes_m.iter().copied().fold(0.0, f64::max);
     let near = site_m.map_or_else(Vec::new, |x| t.boulders_near(x, largest_semi_axis_m / 3.0));
+    let near_fractions = match site_m {
+        Some(x) if !t.boulders.is_empty() => SITE_SPHERES
+            .iter()
+            .filter_map(|k| {
+                let radius_m = k * largest_semi_axis_m;
+                t.boulder_fraction_within(x, radius_m)
+                    .map(|f| SiteFraction {
+                        radius_m,
+                        boulder_volume_fraction: f,
+                    })
+            })
+            .collect(),
+        _ => Vec::new(),
+    };
     let mut largest = near.clone();
     largest.sort_by(|a, b| b.diameter_m.total_cmp(&a.diameter_m));
     largest.truncate(NEAR_SITE_BOULDERS);
@@ -138,6 +172,7 @@ pub(crate) fn generate(
         site_m,
         boulders_near_site: near.iter().take(NEAR_SITE_BOULDERS).copied().collect(),
         largest_boulders_near_site: largest,
+        boulder_fraction_near_site: near_fractions,
     };
     Ok((p, summary))
 }
