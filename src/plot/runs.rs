@@ -496,15 +496,17 @@ fn draw_main(
     } else {
         padded(range(ys.iter()), 0.05)
     };
-    let fractions: Vec<(f64, f64)> = (0..p.x.len())
-        .map(|i| {
-            (
-                (tx(p.x[i]) - xlo) / (xhi - xlo),
-                (ty(p.y[i]) - yspan.0) / (yspan.1 - yspan.0),
-            )
-        })
-        .collect();
-    let legend = legend_corner(&fractions, if band.is_some() { 4 } else { 1 });
+    let fraction = |x: f64, y: f64| {
+        (
+            (tx(x) - xlo) / (xhi - xlo),
+            (ty(y) - yspan.0) / (yspan.1 - yspan.0),
+        )
+    };
+    let points: Vec<(f64, f64)> = (0..p.x.len()).map(|i| fraction(p.x[i], p.y[i])).collect();
+    let curve: Vec<(f64, f64)> = band.as_ref().map_or_else(Vec::new, |b| {
+        b.iter().map(|s| fraction(s.x, s.centre)).collect()
+    });
+    let legend = legend_corner(&points, &curve, if band.is_some() { 4 } else { 1 });
     let (ylo, yhi) = (unty(yspan.0), unty(yspan.1));
     let (xlo, xhi) = (untx(xlo), untx(xhi));
     let band = band.as_deref();
@@ -536,22 +538,22 @@ struct Frame<'a> {
     legend: SeriesLabelPosition,
 }
 
-/// The plot corner for a legend of `rows` entries with the fewest points under it, from the
-/// points' positions as fractions of the axes (0 at the left and bottom), so that the legend
-/// hides no run where a free corner exists. The legend box is taken as 45 % of the width and
-/// 6 % of the height per entry plus 4 %; ties go to the first of upper left, upper right,
-/// lower left, lower right.
-fn legend_corner(fractions: &[(f64, f64)], rows: usize) -> SeriesLabelPosition {
+/// The plot corner for a legend of `rows` entries with the fewest points under it, then the
+/// fewest samples of the band's centre line (`curve`), from positions as fractions of the axes
+/// (0 at the left and bottom), so that the legend hides no run where a free corner exists. The
+/// legend box is taken as 45 % of the width and 6 % of the height per entry plus 4 %; ties go to
+/// the first of upper left, upper right, lower left, lower right.
+fn legend_corner(points: &[(f64, f64)], curve: &[(f64, f64)], rows: usize) -> SeriesLabelPosition {
     let (w, h) = (0.45, 0.06 * rows as f64 + 0.04);
-    let under = |left: bool, upper: bool| {
-        fractions
-            .iter()
+    let count = |set: &[(f64, f64)], left: bool, upper: bool| {
+        set.iter()
             .filter(|(fx, fy)| {
                 (if left { *fx <= w } else { *fx >= 1.0 - w })
                     && (if upper { *fy >= 1.0 - h } else { *fy <= h })
             })
             .count()
     };
+    let under = |left: bool, upper: bool| (count(points, left, upper), count(curve, left, upper));
     [
         (SeriesLabelPosition::UpperLeft, true, true),
         (SeriesLabelPosition::UpperRight, false, true),
@@ -824,17 +826,29 @@ mod tests {
     fn the_legend_goes_to_a_corner_without_points() {
         // A point in the upper left (as β of a run without boulders, highest at the left).
         let pts = [(0.0, 0.95), (0.3, 0.5), (0.9, 0.1)];
-        assert_eq!(legend_corner(&pts, 1), SeriesLabelPosition::UpperRight);
+        assert_eq!(legend_corner(&pts, &[], 1), SeriesLabelPosition::UpperRight);
         // Points in both upper corners and the lower right.
         let pts = [(0.1, 0.95), (0.9, 0.95), (0.9, 0.05)];
-        assert_eq!(legend_corner(&pts, 1), SeriesLabelPosition::LowerLeft);
+        assert_eq!(legend_corner(&pts, &[], 1), SeriesLabelPosition::LowerLeft);
         // Four legend rows reach lower: a point at 0.75 of the height is under them.
         let pts = [(0.1, 0.75), (0.9, 0.95), (0.9, 0.05)];
-        assert_eq!(legend_corner(&pts, 1), SeriesLabelPosition::UpperLeft);
-        assert_eq!(legend_corner(&pts, 4), SeriesLabelPosition::LowerLeft);
+        assert_eq!(legend_corner(&pts, &[], 1), SeriesLabelPosition::UpperLeft);
+        assert_eq!(legend_corner(&pts, &[], 4), SeriesLabelPosition::LowerLeft);
         // Points everywhere: the fewest, first corner on ties.
         let pts = [(0.1, 0.9), (0.9, 0.9), (0.1, 0.1), (0.9, 0.1)];
-        assert_eq!(legend_corner(&pts, 1), SeriesLabelPosition::UpperLeft);
+        assert_eq!(legend_corner(&pts, &[], 1), SeriesLabelPosition::UpperLeft);
+        // Among corners free of points, the one the band's centre line avoids.
+        let line: Vec<(f64, f64)> = (0..=10).map(|i| (0.1 * i as f64, 0.1 * i as f64)).collect();
+        let pts = [(0.9, 0.2), (0.3, 0.5)];
+        assert_eq!(
+            legend_corner(&pts, &line, 4),
+            SeriesLabelPosition::UpperLeft
+        );
+        let pts = [(0.1, 0.9), (0.9, 0.2)];
+        assert_eq!(
+            legend_corner(&pts, &line, 4),
+            SeriesLabelPosition::UpperRight
+        );
     }
 
     #[test]
