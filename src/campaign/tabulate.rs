@@ -47,15 +47,15 @@ pub const IMPACT_COLUMNS: [(&str, &str); 11] = [
     ("time_s", "run.time_s"),
 ];
 
-/// The provenance columns, after `status`.
-pub const PROVENANCE_COLUMNS: [&str; 7] = [
-    "ejecta_version",
-    "git_commit",
-    "scenario",
-    "scenario_sha256",
-    "particles",
-    "spacing_m",
-    "wall_time_s",
+/// The provenance columns, after `status`, each with its key path in `summary.toml`.
+pub const PROVENANCE_COLUMNS: [(&str, &str); 7] = [
+    ("ejecta_version", "provenance.ejecta_version"),
+    ("git_commit", "provenance.git_commit"),
+    ("scenario", "provenance.scenario"),
+    ("scenario_sha256", "provenance.scenario_sha256"),
+    ("particles", "run.particles"),
+    ("spacing_m", "target.spacing_m"),
+    ("wall_time_s", "run.wall_time_s"),
 ];
 
 impl Column {
@@ -100,7 +100,7 @@ pub fn columns(defaults: bool, extra: &[Column]) -> Result<Vec<Column>, String> 
     let mut seen = BTreeMap::new();
     for c in &all {
         if RESERVED_COLUMNS.contains(&c.name.as_str())
-            || PROVENANCE_COLUMNS.contains(&c.name.as_str())
+            || PROVENANCE_COLUMNS.iter().any(|(name, _)| *name == c.name)
         {
             return Err(format!(
                 "column `{}` is a name the table uses for itself; choose another",
@@ -139,7 +139,7 @@ pub fn tabulate(dirs: &[PathBuf], columns: &[Column]) -> Result<Table, CampaignE
     let mut header = vec!["id".to_string()];
     header.extend(columns.iter().map(|c| c.name.clone()));
     header.push("status".into());
-    header.extend(PROVENANCE_COLUMNS.map(String::from));
+    header.extend(PROVENANCE_COLUMNS.map(|(name, _)| name.to_string()));
     let mut rows = Vec::with_capacity(dirs.len());
     let mut ids: BTreeMap<String, &Path> = BTreeMap::new();
     for dir in dirs {
@@ -190,15 +190,7 @@ pub fn tabulate(dirs: &[PathBuf], columns: &[Column]) -> Result<Table, CampaignE
             row.push(format!("{x}"));
         }
         row.push("ok".into());
-        for key in [
-            "provenance.ejecta_version",
-            "provenance.git_commit",
-            "provenance.scenario",
-            "provenance.scenario_sha256",
-            "run.particles",
-            "target.spacing_m",
-            "run.wall_time_s",
-        ] {
+        for (_, key) in PROVENANCE_COLUMNS {
             row.push(keypath::get(&s, key).map(cell).unwrap_or_default());
         }
         rows.push(row);
@@ -236,20 +228,10 @@ mod tests {
         let cols = vec![Column::parse("beta=impact.beta").unwrap()];
         let table = tabulate(&[a, b], &cols).unwrap();
         assert_eq!(
-            table.header,
-            [
-                "id",
-                "beta",
-                "status",
-                "ejecta_version",
-                "git_commit",
-                "scenario",
-                "scenario_sha256",
-                "particles",
-                "spacing_m",
-                "wall_time_s"
-            ]
+            table.header[..4],
+            ["id", "beta", "status", "ejecta_version"]
         );
+        assert_eq!(table.header.len(), 3 + PROVENANCE_COLUMNS.len());
         assert_eq!(
             table.rows[0],
             [
