@@ -43,7 +43,8 @@ pub struct Table {
     pub pending: usize,
 }
 
-fn cell(v: &Value) -> Option<String> {
+/// A summary value as a table cell: numbers and strings as written, anything else none.
+pub(super) fn cell(v: &Value) -> Option<String> {
     match v {
         Value::Float(x) => Some(format!("{x}")),
         Value::Integer(i) => Some(i.to_string()),

@@ -15,9 +15,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use toml::Value;
-
-use super::collect::Table;
+use super::collect::{Table, cell};
 use super::runner::{SUMMARY_FILE, SummaryFile, read_summary};
 use super::spec::RESERVED_COLUMNS;
 use super::{CampaignError, keypath};
@@ -117,16 +115,6 @@ pub fn columns(defaults: bool, extra: &[Column]) -> Result<Vec<Column>, String> 
     Ok(all)
 }
 
-/// The cell of a provenance value: numbers and strings as written, anything else empty.
-fn cell(v: &Value) -> String {
-    match v {
-        Value::Float(x) => format!("{x}"),
-        Value::Integer(i) => i.to_string(),
-        Value::String(s) => s.clone(),
-        _ => String::new(),
-    }
-}
-
 /// The id of a run folder: its last path component (`runs/b30-seed2` gives `b30-seed2`).
 fn folder_id(dir: &Path) -> String {
     dir.file_name()
@@ -191,7 +179,12 @@ pub fn tabulate(dirs: &[PathBuf], columns: &[Column]) -> Result<Table, CampaignE
         }
         row.push("ok".into());
         for (_, key) in PROVENANCE_COLUMNS {
-            row.push(keypath::get(&s, key).map(cell).unwrap_or_default());
+            row.push(
+                keypath::get(&s, key)
+                    .ok()
+                    .and_then(cell)
+                    .unwrap_or_default(),
+            );
         }
         rows.push(row);
     }
