@@ -1,10 +1,13 @@
 //! The crater's profile: in rings about the impact axis, the height of the surface after the
-//! impact against the height of the initial surface. The surface now is the highest slow, bound
-//! particle in the ring; the initial one is the highest particle of the pre-impact snapshot in
-//! the ring. Ejecta still in flight above the crater are left out only if they are faster than
-//! the speed limit, so slow ones can mask the rim. The craters of weak targets here are
-//! not bounded bowls (validation.md §8), so the profile, its depth at the axis and the radius
-//! where the height change turns positive are reported rather than a fitted bowl.
+//! impact against the height of the initial surface. The initial surface is the highest
+//! particle of the pre-impact snapshot in the ring. The surface now is the highest slow, bound
+//! particle in the ring that is not detached: walking down from the highest, a particle whose
+//! gap to the next one below is wider than twice the widest gap of the ring's initial column
+//! within `max_radius_m` of its top is taken for an ejectum in flight and skipped. Fast ejecta
+//! are left out by the speed limit; a slow clump (particles stacked closer than that) still
+//! counts as the surface. The craters of weak targets here are not bounded bowls (validation.md
+//! §8), so the profile, its depth at the axis and the radius where the height change turns
+//! positive are reported rather than a fitted bowl.
 
 use super::ejecta::Classification;
 use super::{DiagnosticsError, axial, check_len, check_value, norm, unit};
@@ -85,10 +88,8 @@ pub fn crater_profile(
         let k = (r / s.ring_width_m).floor();
         (k < rings as f64).then_some(k as usize)
     };
-    let (mut now, mut before) = (
-        vec![f64::NEG_INFINITY; rings],
-        vec![f64::NEG_INFINITY; rings],
-    );
+    // Heights along the axis per ring, before and now.
+    let (mut now, mut before) = (vec![Vec::new(); rings], vec![Vec::new(); rings]);
     for i in 0..n {
         let (h0, r0) = axial(
             "initial_position_m",
@@ -97,21 +98,30 @@ pub fn crater_profile(
             e,
         )?;
         if let Some(k) = ring_of(r0) {
-            before[k] = before[k].max(h0);
+            before[k].push(h0);
         }
         if c.escaping[i] || norm(c.relative_velocity_ms[i]) >= s.slow_speed_ms {
             continue;
         }
         let (h, r) = axial("position_m", position_m[i], s.impact_point_m, e)?;
         if let Some(k) = ring_of(r) {
-            now[k] = now[k].max(h);
+            now[k].push(h);
         }
     }
     let rings: Vec<CraterRing> = (0..rings)
-        .map(|k| CraterRing {
-            ring_m: [k as f64 * s.ring_width_m, (k + 1) as f64 * s.ring_width_m],
-            height_change_m: (now[k].is_finite() && before[k].is_finite())
-                .then(|| now[k] - before[k]),
+        .map(|k| {
+            let (b, a) = (&mut before[k], &mut now[k]);
+            b.sort_by(f64::total_cmp);
+            a.sort_by(f64::total_cmp);
+            let height_change_m = b.last().and_then(|&top0| {
+                // The initial column's spacing near its top, where the crater lies.
+                let upper = b.partition_point(|&h| h < top0 - s.max_radius_m);
+                surface(a, 2.0 * widest_gap(&b[upper..])).map(|top| top - top0)
+            });
+            CraterRing {
+                ring_m: [k as f64 * s.ring_width_m, (k + 1) as f64 * s.ring_width_m],
+                height_change_m,
+            }
         })
         .collect();
     let depth_m = rings[0].height_change_m.map(|dh| -dh);
@@ -126,6 +136,28 @@ pub fn crater_profile(
     })
 }
 
+/// The widest gap between consecutive heights of an ascending list (0 for fewer than two).
+fn widest_gap(sorted: &[f64]) -> f64 {
+    sorted.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max)
+}
+
+/// The surface of an ascending list of heights: walking down from the highest, the first one
+/// whose gap to the next below is at most `max_gap_m` (or the lowest). With `max_gap_m` = 0
+/// (an initial column of one particle gives no scale) it is the highest.
+fn surface(sorted: &[f64], max_gap_m: f64) -> Option<f64> {
+    let lowest = *sorted.first()?;
+    if max_gap_m <= 0.0 {
+        return sorted.last().copied();
+    }
+    Some(
+        sorted
+            .windows(2)
+            .rev()
+            .find(|w| w[1] - w[0] <= max_gap_m)
+            .map_or(lowest, |w| w[1]),
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -136,8 +168,9 @@ mod tests {
 
     /// A flat 1 m lattice slab (top at z = 0, 41 × 41 × 6 particles) with a conical crater dug
     /// into it by lowering particles: depth 5 m at the axis, back to the surface at r = 10 m,
-    /// and a 1 m raised rim for 10 ≤ r < 12 m. Plus one slow ejectum 20 m above r = 3 m that
-    /// moves at 2 m/s (not slow) and one at rest 30 m above r = 15 m (slow: it masks that ring).
+    /// and a 1 m raised rim for 10 ≤ r < 12 m. Plus one ejectum 20 m above r = 3 m that moves
+    /// at 2 m/s (not slow), one at rest 30 m above r = 15 m (slow, detached from the slab) and a
+    /// clump of two at rest 20 and 21 m above r = 16 m (slow, stacked: it masks that ring).
     fn slab() -> Slab {
         let (mut x0, mut x, mut v) = (Vec::new(), Vec::new(), Vec::new());
         for i in -20i32..=20 {
@@ -158,7 +191,12 @@ mod tests {
                 }
             }
         }
-        for (at, speed) in [([3.0, 0.0, 20.0], 2.0), ([0.0, 15.0, 30.0], 0.0)] {
+        for (at, speed) in [
+            ([3.0, 0.0, 20.0], 2.0),
+            ([0.0, 15.0, 30.0], 0.0),
+            ([0.0, 16.2, 20.0], 0.0),
+            ([0.0, 16.4, 21.0], 0.0),
+        ] {
             x0.push([at[0], at[1], -5.0]);
             x.push(at);
             v.push([0.0, 0.0, speed]);
@@ -206,8 +244,16 @@ mod tests {
         assert_eq!(prof.rim_radius_m, Some(10.0));
         assert!((dh(10) - 1.0).abs() < 1e-9);
         assert!(dh(9) < 0.0);
-        // [15, 16) holds the slow particle 30 m up: it masks the ring (documented limitation).
-        assert!((dh(15) - 30.0).abs() < 1e-9);
+        // [15, 16) holds the slow particle 30 m up, above a 30 m gap where the slab's column has
+        // 1 m gaps: it is skipped, and the surface is the slab's, unchanged.
+        assert!(dh(15).abs() < 1e-9, "{}", dh(15));
+        // [16, 17) holds the slow clump 20–21 m up: 1 m apart, it masks the ring (documented).
+        assert!((dh(16) - 21.0).abs() < 1e-9, "{}", dh(16));
+        assert_eq!(surface(&[-1.0, 0.0, 30.0], 0.0), Some(30.0));
+        assert_eq!(surface(&[-1.0, 0.0, 30.0], 2.0), Some(0.0));
+        assert_eq!(surface(&[-9.0, 0.0, 30.0], 2.0), Some(-9.0));
+        assert_eq!(surface(&[], 2.0), None);
+        assert_eq!(widest_gap(&[-1.0, 0.0, 3.0]), 3.0);
         assert!(prof.rings.iter().all(|r| r.height_change_m.is_some()));
         // Bad settings are named.
         for (bad, key) in [
