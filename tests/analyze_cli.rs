@@ -255,10 +255,47 @@ fn launch_distances_from_the_initial_snapshot() {
         assert_eq!(cells[3]["particles"].as_integer(), Some(1000));
         assert!((cell(3, "angle_from_axis_p50_deg").unwrap() - 55.0).abs() < 0.05);
         assert_eq!(cell(3, "mass_kg"), Some(10_000.0));
+        // The cells' parts of β_A − 1 add up to it, the faster and steeper outer ejecta
+        // carrying the larger part.
+        let shares: Vec<f64> = (0..4).map(|k| cell(k, "beta_a_share").unwrap()).collect();
+        let beta_a = field(&t, "beta", "beta_a");
+        assert!((shares.iter().sum::<f64>() - (beta_a - 1.0)).abs() < 1e-9 * beta_a);
+        assert_eq!((shares[1], shares[2]), (0.0, 0.0));
+        assert!(shares[3] > shares[0] && shares[0] > 0.0, "{shares:?}");
     }
     let a = [&args[..], &["--launch-rings-m", "10,5"]].concat();
     let e = fails(&ejecta(dir.path(), &a));
     assert!(e.contains("--launch-rings-m"), "{e}");
+    // `ejecta plot launch` reads the written summary back: per ring (bands added up) the part
+    // of β_A − 1 and the mass, and the figure beside the summary.
+    let a = [&args[..], &launch_bands, &["--out", "launch.toml"]].concat();
+    ok(&ejecta(dir.path(), &a));
+    let summary: toml::Table =
+        toml::from_str(&fs::read_to_string(dir.path().join("launch.toml")).unwrap()).unwrap();
+    let plot = ["plot", "launch", "launch.toml", "--label", "synthetic"];
+    let table = ok(&ejecta(dir.path(), &plot));
+    let rows: Vec<Vec<&str>> = table
+        .lines()
+        .skip(1)
+        .map(|l| l.split('\t').collect())
+        .collect();
+    assert_eq!(rows.len(), 2, "{table}");
+    assert_eq!(
+        (rows[0][0], rows[0][1], rows[0][2]),
+        ("synthetic", "0", "10")
+    );
+    let share: f64 = rows.iter().map(|r| r[3].parse::<f64>().unwrap()).sum();
+    let beta_a = field(&summary, "beta", "beta_a");
+    assert!((share - (beta_a - 1.0)).abs() < 1e-3, "{table}");
+    assert!(rows.iter().all(|r| r[4] == "1.0000e4"), "{table}");
+    assert!(dir.path().join("launch.png").is_file());
+    let e = fails(&ejecta(
+        dir.path(),
+        &[&plot[..], &["--label", "two"]].concat(),
+    ));
+    assert!(e.contains("--label"), "{e}");
+    let e = fails(&ejecta(dir.path(), &["plot", "launch", "snap.csv"]));
+    assert!(e.contains("snap.csv"), "{e}");
     // The crater profile in 5 m rings out to 20 m: 2 m deep, back at the surface from 10 m.
     let a = [
         &args[..],

@@ -258,6 +258,8 @@ struct LaunchOut {
     angle_from_axis_p50_deg: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     speed_p50_m_s: Option<f64>,
+    /// The cell's part of β_A − 1: its asymptotic momentum along p_ej over m |U·Ê|.
+    beta_a_share: f64,
 }
 
 /// Launch distances of the ejecta from the impact axis (with --initial).
@@ -396,6 +398,7 @@ fn launch_summary(
     let rings = launch_rings(
         x0,
         &c.relative_velocity_ms,
+        &c.asymptotic_speed_ms,
         mass_kg,
         &c.escaping,
         point,
@@ -404,9 +407,20 @@ fn launch_summary(
         bands,
     )
     .context("ejection angles per launch ring")?;
+    // β_A − 1 = |p_ej| / (m |U·Ê|), so a cell's part is (β_A − 1) p_cell·p_ej / |p_ej|².
+    let p_ej = d.beta.ejecta_momentum_kgms;
+    let p_ej2 = dot(p_ej, p_ej);
+    let share = |p: [f64; 3]| {
+        if p_ej2 > 0.0 {
+            (d.beta.beta_a - 1.0) * dot(p, p_ej) / p_ej2
+        } else {
+            0.0
+        }
+    };
     let launch = rings
         .into_iter()
         .map(|r| LaunchOut {
+            beta_a_share: share(r.momentum_kgms),
             lo_m_s: r.band.lo_ms,
             hi_m_s: r.band.hi_ms,
             ring_inner_m: r.ring_m[0],

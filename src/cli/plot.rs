@@ -10,6 +10,7 @@ use crate::invert::obsfile::ObsFile;
 use crate::plot::cone::{ConeSeries, NAMED_QUANTITIES, cone_figure, observed_cones};
 use crate::plot::energy::{Budget, energy_figure};
 use crate::plot::history::{Difference, History, differences, history_figure};
+use crate::plot::launch::{Launch, launch_figure};
 use crate::plot::runs::{
     ChengBand, LogAxes, RunTable, RunsColumns, RunsFigure, describe_skipped, runs_figure,
     select_points,
@@ -45,6 +46,10 @@ pub enum Figure {
     /// viscosity's heating, and the pressure and stress work, as fractions of the initial energy
     /// against time (runs with `[output] viscous_heating = true`).
     Energy(EnergyArgs),
+    /// Where the ejecta came from: the part of β_A − 1 and the escaping mass launched within a
+    /// distance r of the impact axis, against r, from the `[[ejecta_launch]]` cells of `ejecta
+    /// analyze` summaries (one or more runs, e.g. with and without boulders near the site).
+    Launch(LaunchArgs),
     /// Scatter of two columns of a campaign's training table (rows with status ok), with optional
     /// error bars, colour by a third column and the β(ρB) band implied by the observed Δv_T
     /// (cf. Raducan et al. 2024, Fig. 1).
@@ -144,6 +149,21 @@ pub struct HistoryArgs {
     pub out: Option<PathBuf>,
 }
 
+/// Arguments of `ejecta plot launch`.
+#[derive(Debug, Args)]
+pub struct LaunchArgs {
+    /// Summaries written by `ejecta analyze --out` of snapshots analysed with their initial state
+    /// (`--initial` or `--run`), so that they hold `[[ejecta_launch]]`.
+    #[arg(required = true, num_args = 1..)]
+    pub summaries: Vec<PathBuf>,
+    /// Legend labels, one per summary, in order [default: the name of each summary's folder].
+    #[arg(long = "label", value_name = "LABEL")]
+    pub labels: Vec<String>,
+    /// Output PNG [default: launch.png beside the first summary].
+    #[arg(long, value_name = "F.png")]
+    pub out: Option<PathBuf>,
+}
+
 /// Arguments of `ejecta plot energy`.
 #[derive(Debug, Args)]
 pub struct EnergyArgs {
@@ -199,6 +219,7 @@ pub fn run(args: &PlotArgs) -> Result<()> {
         Figure::Cone(a) => cone(a),
         Figure::History(a) => history(a),
         Figure::Energy(a) => energy(a),
+        Figure::Launch(a) => launch(a),
         Figure::Runs(a) => runs(a),
     }
 }
@@ -549,6 +570,58 @@ fn energy(args: &EnergyArgs) -> Result<()> {
         format!("energy budget of {} runs", runs.len())
     };
     energy_figure(&out, &title, &runs)?;
+    eprintln!("wrote {}", out.display());
+    Ok(())
+}
+
+fn launch(args: &LaunchArgs) -> Result<()> {
+    check_labels(&args.labels, &args.summaries)?;
+    for path in &args.summaries {
+        if !path.is_file() {
+            bail!(
+                "summary {} not found (written by `ejecta analyze --out`)",
+                path.display()
+            );
+        }
+    }
+    // Each summary's folder names it and holds the default figure.
+    let folders: Vec<PathBuf> = args
+        .summaries
+        .iter()
+        .map(|p| match p.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        })
+        .collect();
+    let out = figure_out(&args.out, &folders, "launch.png", &args.summaries)?;
+    let runs = args
+        .summaries
+        .iter()
+        .enumerate()
+        .map(|(k, path)| {
+            let label = match args.labels.get(k) {
+                Some(l) => l.clone(),
+                None => file_label(&folders[k].canonicalize().unwrap_or(folders[k].clone())),
+            };
+            Launch::read(path, &label)
+        })
+        .collect::<Result<Vec<Launch>>>()?;
+    // The numbers behind the figure: per ring, all bands together.
+    println!("run\tring_inner_m\tring_outer_m\tbeta_a_share\tmass_kg");
+    for r in &runs {
+        for (k, w) in r.edges_m.windows(2).enumerate() {
+            println!(
+                "{}\t{}\t{}\t{:.4}\t{:.4e}",
+                r.label, w[0], w[1], r.beta_share[k], r.mass_kg[k]
+            );
+        }
+    }
+    let title = if runs.len() == 1 {
+        format!("{}: where β − 1 and the ejecta come from", runs[0].label)
+    } else {
+        format!("where β − 1 and the ejecta come from: {} runs", runs.len())
+    };
+    launch_figure(&out, &title, &runs)?;
     eprintln!("wrote {}", out.display());
     Ok(())
 }

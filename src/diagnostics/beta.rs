@@ -68,6 +68,22 @@ pub struct Beta {
     pub e_hat: [f64; 3],
 }
 
+/// The asymptotic momentum m v_∞ v̂ of one escaping particle of mass `mass_kg`, velocity
+/// `relative_velocity_ms` relative to the bound body and asymptotic speed `asymptotic_speed_ms`
+/// (zero when it is at rest relative to the body): its term of p_ej.
+pub(crate) fn asymptotic_momentum(
+    mass_kg: f64,
+    relative_velocity_ms: [f64; 3],
+    asymptotic_speed_ms: f64,
+) -> [f64; 3] {
+    let speed = norm(relative_velocity_ms);
+    if speed > 0.0 {
+        relative_velocity_ms.map(|v| mass_kg * asymptotic_speed_ms / speed * v)
+    } else {
+        [0.0; 3]
+    }
+}
+
 /// β_A, β_B and `beta_sd` of one classified snapshot.
 pub fn beta(
     p: &ParticleView,
@@ -78,13 +94,13 @@ pub fn beta(
     check_len("classification", p.len(), c.escaping.len())?;
     let mut p_ej = [0.0; 3];
     for i in (0..p.len()).filter(|&i| c.escaping[i]) {
-        let vr = c.relative_velocity_ms[i];
-        let speed = norm(vr);
-        if speed > 0.0 {
-            let f = p.mass_kg[i] * c.asymptotic_speed_ms[i] / speed;
-            for k in 0..3 {
-                p_ej[k] += f * vr[k];
-            }
+        let pi = asymptotic_momentum(
+            p.mass_kg[i],
+            c.relative_velocity_ms[i],
+            c.asymptotic_speed_ms[i],
+        );
+        for k in 0..3 {
+            p_ej[k] += pi[k];
         }
     }
     let u = impact.impact_velocity_ms;

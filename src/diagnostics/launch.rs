@@ -4,8 +4,11 @@
 //! the ejecta leave with. Ejecta scaling laws are written in the launch position x over the
 //! crater radius (Housen & Holsapple 2011, physics.md §11), and a source region cut short (by
 //! boulders, say) shows here first. The angle per ring separates a narrow cone that comes from
-//! steep launch everywhere from one that comes from where the ejecta were launched.
+//! steep launch everywhere from one that comes from where the ejecta were launched. The
+//! asymptotic momentum per ring says where β − 1 comes from, and so which part of the source a
+//! change of the target (boulders near the site, say) took away.
 
+use super::beta::asymptotic_momentum;
 use super::cone::{SpeedBand, angle_from_axis, weighted_median};
 use super::{DiagnosticsError, axial, check_len, check_value, norm, unit};
 
@@ -99,16 +102,20 @@ pub struct LaunchRing {
     pub angle_from_axis_p50_deg: Option<f64>,
     /// Mass-weighted median of |v − v_cm| (m/s); `None` for an empty cell.
     pub speed_p50_ms: Option<f64>,
+    /// Their asymptotic momentum Σ m v_∞ v̂ (kg m/s), the cell's part of the ejecta momentum
+    /// p_ej of β method A (`beta.rs`).
+    pub momentum_kgms: [f64; 3],
 }
 
-/// Direction and speed of the escaping material per speed band and per ring of launch
-/// distance (from the pre-impact positions `initial_position_m`, as in [`launch_sites`]).
-/// `ring_edges_m` are increasing distances ≥ 0, at least two; material launched outside them
-/// is left out. Cells are listed band by band, rings inwards out.
+/// Direction, speed and asymptotic momentum of the escaping material per speed band and per
+/// ring of launch distance (from the pre-impact positions `initial_position_m`, as in
+/// [`launch_sites`]). `ring_edges_m` are increasing distances ≥ 0, at least two; material
+/// launched outside them is left out. Cells are listed band by band, rings inwards out.
 #[allow(clippy::too_many_arguments)]
 pub fn launch_rings(
     initial_position_m: &[[f64; 3]],
     relative_velocity_ms: &[[f64; 3]],
+    asymptotic_speed_ms: &[f64],
     mass_kg: &[f64],
     escaping: &[bool],
     impact_point_m: [f64; 3],
@@ -119,6 +126,7 @@ pub fn launch_rings(
     let n = mass_kg.len();
     check_len("initial_position_m", n, initial_position_m.len())?;
     check_len("relative_velocity_ms", n, relative_velocity_ms.len())?;
+    check_len("asymptotic_speed_ms", n, asymptotic_speed_ms.len())?;
     check_len("escaping", n, escaping.len())?;
     for &c in impact_point_m.iter() {
         check_value("impact_point_m", c, true, "must be finite")?;
@@ -166,13 +174,17 @@ pub fn launch_rings(
     let mut out = Vec::with_capacity(bands.len() * members.len());
     for &band in bands {
         for (w, ring) in ring_edges_m.windows(2).zip(&members) {
-            let (mut angle, mut speed) = (Vec::new(), Vec::new());
+            let (mut angle, mut speed, mut momentum_kgms) = (Vec::new(), Vec::new(), [0.0; 3]);
             for &i in ring {
                 let v = relative_velocity_ms[i];
                 let sp = norm(v);
                 if band.contains(sp) {
                     angle.push((angle_from_axis(v, e).to_degrees(), mass_kg[i]));
                     speed.push((sp, mass_kg[i]));
+                    let p = asymptotic_momentum(mass_kg[i], v, asymptotic_speed_ms[i]);
+                    for k in 0..3 {
+                        momentum_kgms[k] += p[k];
+                    }
                 }
             }
             out.push(LaunchRing {
@@ -183,6 +195,7 @@ pub fn launch_rings(
                 mass_kg: speed.iter().fold(0.0, |acc, s| acc + s.1),
                 angle_from_axis_p50_deg: weighted_median(angle),
                 speed_p50_ms: weighted_median(speed),
+                momentum_kgms,
             });
         }
     }
@@ -264,6 +277,7 @@ mod tests {
         ];
         let m = [1.0, 3.0, 1.0, 2.0, 5.0, 100.0];
         let esc = [true, true, true, true, true, false];
+        let vinf = [0.3, 0.4, 1.5, 0.2, 0.1, 0.0];
         let bands = [
             SpeedBand {
                 lo_ms: 0.0,
@@ -276,7 +290,18 @@ mod tests {
         ];
         let point = [5.0, 0.0, 0.0];
         let axis = [-2.0, 0.0, 0.0];
-        let cells = launch_rings(&x0, &v, &m, &esc, point, axis, &[0.0, 2.0, 6.0], &bands).unwrap();
+        let cells = launch_rings(
+            &x0,
+            &v,
+            &vinf,
+            &m,
+            &esc,
+            point,
+            axis,
+            &[0.0, 2.0, 6.0],
+            &bands,
+        )
+        .unwrap();
         assert_eq!(cells.len(), 4);
         let close = |a: Option<f64>, b: f64| (a.unwrap() - b).abs() < 1e-9;
         // Band 0–1 m/s: inner ring 4 kg at 30°, outer ring 2 kg at 45°.
@@ -284,6 +309,14 @@ mod tests {
         assert!(close(cells[0].angle_from_axis_p50_deg, 30.0));
         assert!(close(cells[0].speed_p50_ms, 0.5));
         assert_eq!(cells[0].ring_m, [0.0, 2.0]);
+        // Its asymptotic momentum, m v_∞ along each direction: 1 × 0.3 kg m/s at azimuth 0°
+        // and 3 × 0.4 at 90°, both 30° from −x.
+        let (c30, s30) = (30f64.to_radians().cos(), 0.5);
+        let want = [-1.5 * c30, 0.3 * s30, 1.2 * s30];
+        for k in 0..3 {
+            assert!((cells[0].momentum_kgms[k] - want[k]).abs() < 1e-12, "{k}");
+        }
+        assert_eq!(cells[3].momentum_kgms, [0.0; 3]);
         assert_eq!((cells[1].particles, cells[1].mass_kg), (1, 2.0));
         assert!(close(cells[1].angle_from_axis_p50_deg, 45.0));
         // Band > 1 m/s: the 60° ejectum inside, nothing outside.
@@ -294,7 +327,7 @@ mod tests {
         // Outer edges are closed, and so is the innermost inner one: the 4 m ejectum is in
         // (2, 4] and in [4, 5], not in (4, 5].
         let ring = |edges: &[f64]| {
-            let cells = launch_rings(&x0, &v, &m, &esc, point, axis, edges, &bands[..1]);
+            let cells = launch_rings(&x0, &v, &vinf, &m, &esc, point, axis, edges, &bands[..1]);
             cells.unwrap().iter().map(|c| c.mass_kg).collect::<Vec<_>>()
         };
         assert_eq!(ring(&[2.0, 4.0]), [2.0]);
@@ -306,12 +339,46 @@ mod tests {
             (&[-1.0, 2.0][..], "ring edge"),
             (&[0.0, 2.0, 2.0][..], "ring edge"),
         ] {
-            let e = launch_rings(&x0, &v, &m, &esc, point, axis, edges, &bands).unwrap_err();
+            let e = launch_rings(&x0, &v, &vinf, &m, &esc, point, axis, edges, &bands).unwrap_err();
             assert!(e.to_string().contains(key), "{e}");
         }
-        let e = launch_rings(&x0, &v[..5], &m, &esc, point, axis, &[0.0, 2.0], &bands).unwrap_err();
+        let e = launch_rings(
+            &x0,
+            &v[..5],
+            &vinf,
+            &m,
+            &esc,
+            point,
+            axis,
+            &[0.0, 2.0],
+            &bands,
+        )
+        .unwrap_err();
         assert!(e.to_string().contains("relative_velocity_ms"), "{e}");
-        let e = launch_rings(&x0, &v, &m, &esc, point, [0.0; 3], &[0.0, 2.0], &bands).unwrap_err();
+        let e = launch_rings(
+            &x0,
+            &v,
+            &vinf[..5],
+            &m,
+            &esc,
+            point,
+            axis,
+            &[0.0, 2.0],
+            &bands,
+        );
+        assert!(e.unwrap_err().to_string().contains("asymptotic_speed_ms"));
+        let e = launch_rings(
+            &x0,
+            &v,
+            &vinf,
+            &m,
+            &esc,
+            point,
+            [0.0; 3],
+            &[0.0, 2.0],
+            &bands,
+        )
+        .unwrap_err();
         assert!(e.to_string().contains("axis"), "{e}");
     }
 }

@@ -4,6 +4,7 @@
 pub mod cone;
 pub mod energy;
 pub mod history;
+pub mod launch;
 pub mod loo;
 pub mod runs;
 pub mod slice;
