@@ -313,8 +313,8 @@ mod tests {
         // and 3 × 0.4 at 90°, both 30° from −x.
         let (c30, s30) = (30f64.to_radians().cos(), 0.5);
         let want = [-1.5 * c30, 0.3 * s30, 1.2 * s30];
-        for k in 0..3 {
-            assert!((cells[0].momentum_kgms[k] - want[k]).abs() < 1e-12, "{k}");
+        for (got, want) in cells[0].momentum_kgms.iter().zip(want) {
+            assert!((got - want).abs() < 1e-12, "{got} against {want}");
         }
         assert_eq!(cells[3].momentum_kgms, [0.0; 3]);
         assert_eq!((cells[1].particles, cells[1].mass_kg), (1, 2.0));
