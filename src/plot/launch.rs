@@ -130,6 +130,16 @@ impl Launch {
         out
     }
 
+    /// The outer edge of the outermost ring that launched any mass (the last edge when none did).
+    pub fn outermost_edge_m(&self) -> f64 {
+        self.mass_kg
+            .iter()
+            .rposition(|&m| m > 0.0)
+            .map_or(self.edges_m[self.edges_m.len() - 1], |k| {
+                self.edges_m[k + 1]
+            })
+    }
+
     /// (r, part of β_A − 1 launched within r) at the ring edges.
     pub fn cumulative_beta(&self) -> Vec<(f64, f64)> {
         self.cumulative(&self.beta_share)
@@ -164,14 +174,27 @@ fn draw(path: &Path, title: &str, runs: &[Launch]) -> Result<()> {
     root.fill(&WHITE).map_err(plot_err)?;
     let root = root.titled(title, ("sans-serif", 20)).map_err(plot_err)?;
     let panels = root.split_evenly((1, 2));
-    let (r0, r1) = super::finite_range(runs.iter().flat_map(|r| r.edges_m.iter()));
+    // The axis ends at the outermost ring that launched anything: outer rings left empty by
+    // generous edges would only squeeze the curves.
+    let (r0, _) = super::finite_range(runs.iter().flat_map(|r| r.edges_m.iter()));
+    let r1 = runs
+        .iter()
+        .map(Launch::outermost_edge_m)
+        .fold(f64::NEG_INFINITY, f64::max);
     let r1 = if r1 > r0 { r1 } else { r0 + 1.0 };
     let panel = |area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
                  pick: Pick,
                  caption: &str,
                  y_desc: &str|
      -> Result<()> {
-        let curves: Vec<(Vec<(f64, f64)>, f64)> = runs.iter().map(pick).collect();
+        let curves: Vec<(Vec<(f64, f64)>, f64)> = runs
+            .iter()
+            .map(|r| {
+                let (mut curve, total) = pick(r);
+                curve.retain(|p| p.0 <= r1);
+                (curve, total)
+            })
+            .collect();
         let (lo, hi) = super::finite_range(
             curves
                 .iter()
@@ -282,6 +305,10 @@ beta_a_share = 0.05
             l.cumulative_mass_kg(),
             [(0.0, 0.0), (5.0, 14.0), (10.0, 40.0)]
         );
+        assert_eq!(l.outermost_edge_m(), 10.0);
+        let mut inner = l.clone();
+        inner.mass_kg[1] = 0.0;
+        assert_eq!(inner.outermost_edge_m(), 5.0);
         let png = dir.path().join("launch.png");
         launch_figure(&png, "test", &[l.clone(), l]).unwrap();
         assert!(std::fs::metadata(&png).unwrap().len() > 1000);
