@@ -207,10 +207,9 @@ pub fn cone_figure(
     observed: &[ObservedCone],
     escape_speed_ms: Option<f64>,
 ) -> Result<()> {
-    inference::plot::ensure_fonts()?;
-    let tmp = super::temp_png(path);
-    let drawn = draw(&tmp, title, series, observed, escape_speed_ms);
-    super::commit_png(&tmp, path, drawn)
+    super::draw_png(path, |tmp| {
+        draw(tmp, title, series, observed, escape_speed_ms)
+    })
 }
 
 /// Where a band's bar starts and ends and where its point sits on the speed axis.

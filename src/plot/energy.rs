@@ -104,10 +104,7 @@ pub fn energy_figure(path: &Path, title: &str, runs: &[Budget]) -> Result<()> {
     if runs.is_empty() {
         bail!("no runs to draw");
     }
-    inference::plot::ensure_fonts()?;
-    let tmp = super::temp_png(path);
-    let drawn = draw(&tmp, title, runs);
-    super::commit_png(&tmp, path, drawn)
+    super::draw_png(path, |tmp| draw(tmp, title, runs))
 }
 
 /// Which fraction a panel draws.

@@ -132,10 +132,7 @@ pub fn history_figure(
     if runs.is_empty() {
         bail!("no runs to draw");
     }
-    inference::plot::ensure_fonts()?;
-    let tmp = super::temp_png(path);
-    let drawn = draw(&tmp, title, runs, tolerance_pct);
-    super::commit_png(&tmp, path, drawn)
+    super::draw_png(path, |tmp| draw(tmp, title, runs, tolerance_pct))
 }
 
 /// Line colours, one per run (matplotlib's tab10).

@@ -160,10 +160,7 @@ pub fn launch_figure(path: &Path, title: &str, runs: &[Launch]) -> Result<()> {
     if runs.is_empty() {
         bail!("no runs to draw");
     }
-    inference::plot::ensure_fonts()?;
-    let tmp = super::temp_png(path);
-    let drawn = draw(&tmp, title, runs);
-    super::commit_png(&tmp, path, drawn)
+    super::draw_png(path, |tmp| draw(tmp, title, runs))
 }
 
 /// What a panel draws of a run: its cumulative curve and its whole-snapshot total.

@@ -84,6 +84,18 @@ pub(crate) fn commit_png(tmp: &Path, path: &Path, drawn: anyhow::Result<()>) -> 
     result
 }
 
+/// Draws a figure into the PNG `path` atomically: embeds the fonts, lets `draw` write the
+/// temporary file it is given, and renames that onto `path` (removing it on failure).
+pub(crate) fn draw_png(
+    path: &Path,
+    draw: impl FnOnce(&Path) -> anyhow::Result<()>,
+) -> anyhow::Result<()> {
+    inference::plot::ensure_fonts()?;
+    let tmp = temp_png(path);
+    let drawn = draw(&tmp);
+    commit_png(&tmp, path, drawn)
+}
+
 /// Tick or legend label of `v` with `decimals` decimals and trailing zeros trimmed, or in exponent
 /// form when |v| lies outside [`small`, `large`).
 pub(crate) fn tick_label(v: f64, decimals: usize, small: f64, large: f64) -> String {
