@@ -290,18 +290,11 @@ mod tests {
         ];
         let point = [5.0, 0.0, 0.0];
         let axis = [-2.0, 0.0, 0.0];
-        let cells = launch_rings(
-            &x0,
-            &v,
-            &vinf,
-            &m,
-            &esc,
-            point,
-            axis,
-            &[0.0, 2.0, 6.0],
-            &bands,
-        )
-        .unwrap();
+        // The call with the positions, masses, flags and impact point above.
+        let rings = |v: &[[f64; 3]], vinf: &[f64], axis, edges: &[f64], bands: &[SpeedBand]| {
+            launch_rings(&x0, v, vinf, &m, &esc, point, axis, edges, bands)
+        };
+        let cells = rings(&v, &vinf, axis, &[0.0, 2.0, 6.0], &bands).unwrap();
         assert_eq!(cells.len(), 4);
         let close = |a: Option<f64>, b: f64| (a.unwrap() - b).abs() < 1e-9;
         // Band 0–1 m/s: inner ring 4 kg at 30°, outer ring 2 kg at 45°.
@@ -327,7 +320,7 @@ mod tests {
         // Outer edges are closed, and so is the innermost inner one: the 4 m ejectum is in
         // (2, 4] and in [4, 5], not in (4, 5].
         let ring = |edges: &[f64]| {
-            let cells = launch_rings(&x0, &v, &vinf, &m, &esc, point, axis, edges, &bands[..1]);
+            let cells = rings(&v, &vinf, axis, edges, &bands[..1]);
             cells.unwrap().iter().map(|c| c.mass_kg).collect::<Vec<_>>()
         };
         assert_eq!(ring(&[2.0, 4.0]), [2.0]);
@@ -339,46 +332,14 @@ mod tests {
             (&[-1.0, 2.0][..], "ring edge"),
             (&[0.0, 2.0, 2.0][..], "ring edge"),
         ] {
-            let e = launch_rings(&x0, &v, &vinf, &m, &esc, point, axis, edges, &bands).unwrap_err();
+            let e = rings(&v, &vinf, axis, edges, &bands).unwrap_err();
             assert!(e.to_string().contains(key), "{e}");
         }
-        let e = launch_rings(
-            &x0,
-            &v[..5],
-            &vinf,
-            &m,
-            &esc,
-            point,
-            axis,
-            &[0.0, 2.0],
-            &bands,
-        )
-        .unwrap_err();
+        let e = rings(&v[..5], &vinf, axis, &[0.0, 2.0], &bands).unwrap_err();
         assert!(e.to_string().contains("relative_velocity_ms"), "{e}");
-        let e = launch_rings(
-            &x0,
-            &v,
-            &vinf[..5],
-            &m,
-            &esc,
-            point,
-            axis,
-            &[0.0, 2.0],
-            &bands,
-        );
+        let e = rings(&v, &vinf[..5], axis, &[0.0, 2.0], &bands);
         assert!(e.unwrap_err().to_string().contains("asymptotic_speed_ms"));
-        let e = launch_rings(
-            &x0,
-            &v,
-            &vinf,
-            &m,
-            &esc,
-            point,
-            [0.0; 3],
-            &[0.0, 2.0],
-            &bands,
-        )
-        .unwrap_err();
+        let e = rings(&v, &vinf, [0.0; 3], &[0.0, 2.0], &bands).unwrap_err();
         assert!(e.to_string().contains("axis"), "{e}");
     }
 }

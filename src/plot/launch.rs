@@ -30,12 +30,10 @@ pub struct Launch {
     pub ejected_mass_kg: f64,
 }
 
-/// A number at `key` of the table `t`; errors name the file and the key.
+/// A number at `key` of the table `t`; errors name the file, the table and the key.
 fn number(path: &Path, t: &toml::Table, section: &str, key: &str) -> Result<f64> {
-    let v = t
-        .get(key)
-        .and_then(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)));
-    v.ok_or_else(|| anyhow::anyhow!("{}: {section} has no number `{key}`", path.display()))
+    crate::campaign::keypath::get_number(t, key)
+        .map_err(|e| anyhow::anyhow!("{}: {section}: {e}", path.display()))
 }
 
 impl Launch {
@@ -87,30 +85,29 @@ impl Launch {
             ];
             let share = number(path, cell, &at, "beta_a_share")?;
             let mass = number(path, cell, &at, "mass_kg")?;
-            // The rings repeat once per speed band, each band listing them inwards out.
-            let ring_index = l.edges_m.windows(2).position(|w| w == ring);
-            match ring_index {
-                Some(r) => {
-                    l.beta_share[r] += share;
-                    l.mass_kg[r] += mass;
-                }
-                None if l.edges_m.is_empty() => {
-                    l.edges_m.extend(ring);
-                    l.beta_share.push(share);
-                    l.mass_kg.push(mass);
-                }
-                None if l.edges_m.last() == Some(&ring[0]) => {
+            // The rings repeat once per speed band, each band listing them inwards out; a ring
+            // not seen yet must continue the ones before it.
+            let r = match l.edges_m.windows(2).position(|w| w == ring) {
+                Some(r) => r,
+                None => {
+                    if l.edges_m.is_empty() {
+                        l.edges_m.push(ring[0]);
+                    } else if l.edges_m.last() != Some(&ring[0]) {
+                        bail!(
+                            "{}: {at}: ring {}–{} m does not follow the rings before it",
+                            path.display(),
+                            ring[0],
+                            ring[1]
+                        );
+                    }
                     l.edges_m.push(ring[1]);
-                    l.beta_share.push(share);
-                    l.mass_kg.push(mass);
+                    l.beta_share.push(0.0);
+                    l.mass_kg.push(0.0);
+                    l.mass_kg.len() - 1
                 }
-                None => bail!(
-                    "{}: {at}: ring {}–{} m does not follow the rings before it",
-                    path.display(),
-                    ring[0],
-                    ring[1]
-                ),
-            }
+            };
+            l.beta_share[r] += share;
+            l.mass_kg[r] += mass;
         }
         if l.edges_m.is_empty() {
             bail!("{}: [[ejecta_launch]] is empty", path.display());
@@ -195,9 +192,7 @@ fn draw(path: &Path, title: &str, runs: &[Launch]) -> Result<()> {
         let (lo, hi) = super::finite_range(
             curves
                 .iter()
-                .flat_map(|(c, total)| c.iter().map(|p| p.1).chain([*total]))
-                .collect::<Vec<f64>>()
-                .iter(),
+                .flat_map(|(c, total)| c.iter().map(|p| &p.1).chain(std::iter::once(total))),
         );
         let (lo, hi) = (lo.min(0.0), hi.max(0.0));
         let span = if hi > lo { hi - lo } else { 1.0 };
@@ -219,7 +214,7 @@ fn draw(path: &Path, title: &str, runs: &[Launch]) -> Result<()> {
         for (k, (r, (curve, total))) in runs.iter().zip(curves).enumerate() {
             let c = colour(k);
             chart
-                .draw_series(LineSeries::new(curve.clone(), c.stroke_width(2)))
+                .draw_series(LineSeries::new(curve.iter().copied(), c.stroke_width(2)))
                 .map_err(plot_err)?
                 .label(r.label.clone())
                 .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], c.stroke_width(2)));
