@@ -12,7 +12,8 @@
 //! 4. G_new = 3K_new(1 − 2ν)/(2(1 + ν)) with the material's Poisson ratio ν (from K_old, G_old);
 //! 5. strength parameters and gravity stay as they are; so does the artificial viscosity,
 //!    unless the stage sets its own (`viscosity`, a numerical setting for the slow crater
-//!    flow: it replaces the coefficients of the materials the stage changes);
+//!    flow: it replaces the coefficients of the materials the stage changes, or of those
+//!    named in `viscosity_materials`);
 //! 6. compaction is frozen explicitly (a choice of physics.md §8): α keeps its value, unless
 //!    `compaction = true` keeps the crush curve acting on the soft law's pressure.
 //!
@@ -24,7 +25,7 @@ use super::integrator::{Simulation, SolverError};
 use super::interactions::ViscosityParams;
 
 /// `[late_stage]` of a scenario.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct LateStage {
     /// Switch time t_s after the start of the run (s).
@@ -49,6 +50,12 @@ pub struct LateStage {
     /// on the crater flow.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub viscosity: Option<ViscosityParams>,
+    /// Names of the materials (`[materials.<name>]`) that `viscosity` applies to; `None` means
+    /// every material the stage changes. Cutting the viscosity of a granular matrix's crater
+    /// flow while intact boulders keep theirs: without it their elastic ringing grows
+    /// (docs/validation.md §8, session 22).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub viscosity_materials: Option<Vec<String>>,
 }
 
 fn no_tension() -> f64 {
@@ -68,11 +75,18 @@ pub enum LateStageError {
         /// What it must satisfy.
         requirement: &'static str,
     },
+    /// `viscosity_materials` is unusable.
+    #[error("late_stage.viscosity_materials {requirement}")]
+    Names {
+        /// What it must satisfy.
+        requirement: &'static str,
+    },
 }
 
 impl LateStage {
     /// Checks t_s ≥ 0, c_new > 0 (finite), 0 ≤ ρ_limit ≤ 1 and, when given, viscosity
-    /// coefficients ≥ 0 (finite).
+    /// coefficients ≥ 0 (finite) and a non-empty `viscosity_materials` with a `viscosity`.
+    /// The names themselves are checked against the scenario's materials by the scenario.
     pub fn validate(&self) -> Result<(), LateStageError> {
         if !(self.switch_time_s.is_finite() && self.switch_time_s >= 0.0) {
             return Err(LateStageError::Invalid {
@@ -94,6 +108,18 @@ impl LateStage {
                 value: self.rho_limit,
                 requirement: "must be in [0, 1]",
             });
+        }
+        if let Some(names) = &self.viscosity_materials {
+            if self.viscosity.is_none() {
+                return Err(LateStageError::Names {
+                    requirement: "needs `viscosity`, the coefficients it applies",
+                });
+            }
+            if names.is_empty() {
+                return Err(LateStageError::Names {
+                    requirement: "must name at least one material",
+                });
+            }
         }
         if let Some(v) = &self.viscosity {
             for (key, value) in [("viscosity.alpha", v.alpha), ("viscosity.beta", v.beta)] {
@@ -136,7 +162,12 @@ impl LateStage {
                 n: 1.0,
                 rho_limit: self.rho_limit,
             });
-            if let Some(v) = self.viscosity {
+            if let Some(v) = self.viscosity
+                && self
+                    .viscosity_materials
+                    .as_ref()
+                    .is_none_or(|names| names.contains(&mat.name))
+            {
                 mat.viscosity = v;
             }
             if let Some(Some(solid)) = sim.solids.get_mut(m)
@@ -206,6 +237,7 @@ mod tests {
                 rho_limit,
                 compaction: false,
                 viscosity: None,
+                viscosity_materials: None,
             };
             let e = bad.validate().unwrap_err().to_string();
             assert!(e.contains(key), "{e}");
@@ -224,10 +256,31 @@ mod tests {
                     beta,
                     balsara: false,
                 }),
+                viscosity_materials: None,
             };
             let e = bad.validate().unwrap_err().to_string();
             assert!(e.contains(key), "{e}");
         }
+        let names_without_viscosity = LateStage {
+            switch_time_s: 1.0,
+            sound_speed_ms: 10.0,
+            rho_limit: 1.0,
+            compaction: false,
+            viscosity: None,
+            viscosity_materials: Some(vec!["matrix".into()]),
+        };
+        let e = names_without_viscosity.validate().unwrap_err().to_string();
+        assert!(
+            e.contains("viscosity_materials") && e.contains("needs `viscosity`"),
+            "{e}"
+        );
+        let no_names = LateStage {
+            viscosity: Some(ViscosityParams::default()),
+            viscosity_materials: Some(vec![]),
+            ..names_without_viscosity
+        };
+        let e = no_names.validate().unwrap_err().to_string();
+        assert!(e.contains("at least one material"), "{e}");
     }
 
     fn rock_sim() -> Simulation {
@@ -265,6 +318,7 @@ mod tests {
             rho_limit: 1.0,
             compaction: false,
             viscosity: None,
+            viscosity_materials: None,
         };
         ls.switch(&mut sim).unwrap();
         let rho0 = Tillotson::basalt().rho0_kgm3;
@@ -302,6 +356,7 @@ mod tests {
                 rho_limit: 0.0,
                 compaction,
                 viscosity: None,
+                viscosity_materials: None,
             };
             ls.apply_tables(&mut sim);
             let after = sim.porosity[0].unwrap();
@@ -346,6 +401,7 @@ mod tests {
             rho_limit: 1.0,
             compaction: false,
             viscosity: None,
+            viscosity_materials: None,
         };
         // Without its own coefficients a stage keeps the materials'.
         ls.apply_tables(&mut sim);
@@ -354,5 +410,35 @@ mod tests {
         ls.apply_tables(&mut sim);
         assert_eq!(sim.materials[0].viscosity, soft);
         assert_eq!(sim.materials[1].viscosity, ViscosityParams::default());
+    }
+
+    #[test]
+    fn stage_viscosity_goes_only_to_the_named_materials() {
+        let mut sim = rock_sim();
+        let boulder = SphMaterial {
+            name: "boulder".into(),
+            ..sim.materials[0].clone()
+        };
+        sim.materials.push(boulder);
+        sim.solids.push(None);
+        sim.porosity.push(None);
+        let soft = ViscosityParams {
+            alpha: 0.01,
+            beta: 0.02,
+            balsara: false,
+        };
+        let ls = LateStage {
+            switch_time_s: 0.0,
+            sound_speed_ms: 30.0,
+            rho_limit: 1.0,
+            compaction: false,
+            viscosity: Some(soft),
+            viscosity_materials: Some(vec!["rock".into()]),
+        };
+        ls.apply_tables(&mut sim);
+        assert_eq!(sim.materials[0].viscosity, soft);
+        // The other solid gets the soft law but keeps its own viscosity.
+        assert_eq!(sim.materials[1].viscosity, ViscosityParams::default());
+        assert!(matches!(sim.materials[1].eos, Eos::Murnaghan(_)));
     }
 }

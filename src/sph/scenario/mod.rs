@@ -389,6 +389,16 @@ impl Scenario {
             key: key.to_string(),
             message,
         };
+        let undefined = |material: &str| {
+            format!(
+                "`{material}` is not defined under [materials] (defined: {})",
+                self.materials
+                    .keys()
+                    .cloned()
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        };
         let positive = |key: &str, v: f64| {
             if v.is_finite() && v > 0.0 {
                 Ok(())
@@ -549,17 +559,7 @@ impl Scenario {
                 if self.materials.contains_key(material) {
                     continue;
                 }
-                return Err(bad(
-                    &format!("{prefix}.{field}"),
-                    format!(
-                        "`{material}` is not defined under [materials] (defined: {})",
-                        self.materials
-                            .keys()
-                            .cloned()
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    ),
-                ));
+                return Err(bad(&format!("{prefix}.{field}"), undefined(material)));
             }
             match ic {
                 InitialCondition::Lattice(s) => s.validate(&prefix, self.run.dimension),
@@ -590,6 +590,14 @@ impl Scenario {
         for (k, l) in self.late_stage.iter().enumerate() {
             l.validate()
                 .map_err(|e| bad(&format!("late_stage[{k}]"), e.to_string()))?;
+            for name in l.viscosity_materials.iter().flatten() {
+                if !self.materials.contains_key(name) {
+                    return Err(bad(
+                        &format!("late_stage[{k}].viscosity_materials"),
+                        undefined(name),
+                    ));
+                }
+            }
             if k > 0 && l.switch_time_s <= self.late_stage[k - 1].switch_time_s {
                 return Err(bad(
                     &format!("late_stage[{k}].switch_time_s"),
@@ -862,6 +870,23 @@ right = { density_kgm3 = 0.125, internal_energy_jkg = 2.0 }
         );
         let e = error_of(&stage("{ alpha = 0.5, bta = 1.0 }"));
         assert!(e.contains("bta"), "{e}");
+        let named = |names: &str| {
+            format!(
+                "{}viscosity_materials = {names}\n",
+                stage("{ alpha = 0.01 }")
+            )
+        };
+        let s = Scenario::from_toml(&named("[\"gas\"]"), Path::new("s.toml")).unwrap();
+        assert_eq!(
+            s.late_stage[0].viscosity_materials,
+            Some(vec!["gas".to_string()])
+        );
+        let e = error_of(&named("[\"matrix\"]"));
+        assert!(
+            e.contains("late_stage[0].viscosity_materials")
+                && e.contains("`matrix` is not defined"),
+            "{e}"
+        );
     }
 
     #[test]
