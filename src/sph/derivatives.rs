@@ -560,8 +560,14 @@ impl PairLoop<'_> {
                     a[c] += f[c] + fs[c];
                 }
                 e += stress_energy(m_j, t_i, vij);
-                let g = velocity_gradient_term(m_j, v_i, v_j, gw);
-                let m = correction_term(m_j, x_i, x_j, gw);
+                let mut g = velocity_gradient_term(m_j, v_i, v_j, gw);
+                let mut m = correction_term(m_j, x_i, x_j, gw);
+                if let Some(w) = bonded {
+                    // A slipping body's strain comes from its own particles, or the stress it
+                    // builds from its neighbour's motion could not act back on that neighbour.
+                    g = g.map(|row| row.map(|c| c * w));
+                    m = m.map(|c| c * w);
+                }
                 for r in 0..3 {
                     for c in 0..3 {
                         grad_raw[r][c] += g[r][c];
