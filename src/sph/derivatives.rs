@@ -892,19 +892,10 @@ mod tests {
         }
     }
 
-    /// Slip interfaces: across two materials a pair in tension exerts nothing (no tension, no
-    /// deviatoric stress) and one in compression only its pressure; within one material, and
-    /// with bonded interfaces, the rates are those of the standard form, bit for bit.
-    #[test]
-    fn slip_interfaces_carry_only_compression_across_materials() {
+    /// Basalt-stiff solid that does not yield at the test's stresses.
+    fn elastic_rock() -> SolidMaterial {
         use crate::sph::strength::{StrengthModel, VonMises};
-        let (_, [rock]) = rock();
-        let other = SphMaterial {
-            name: "other".into(),
-            ..rock.clone()
-        };
-        let materials = [rock, other];
-        let solid = SolidMaterial {
+        SolidMaterial {
             shear_modulus_pa: 22.7e9,
             strength: StrengthModel::VonMises(VonMises {
                 yield_strength_pa: 1e12,
@@ -912,7 +903,21 @@ mod tests {
             damage: 0.0,
             fracture: None,
             weakening: None,
+        }
+    }
+
+    /// Slip interfaces: across two materials a pair in tension exerts nothing (no tension, no
+    /// deviatoric stress) and one in compression only its pressure; within one material, and
+    /// with bonded interfaces, the rates are those of the standard form, bit for bit.
+    #[test]
+    fn slip_interfaces_carry_only_compression_across_materials() {
+        let (_, [rock]) = rock();
+        let other = SphMaterial {
+            name: "other".into(),
+            ..rock.clone()
         };
+        let materials = [rock, other];
+        let solid = elastic_rock();
         let solids = [Some(solid.clone()), Some(solid)];
         let s = [[[1e6, 2e5, 0.0], [2e5, -5e5, 0.0], [0.0, 0.0, -5e5]]; 2];
         let x = [[0.0; 3], [0.5, 0.2, 0.0]];
@@ -977,7 +982,6 @@ mod tests {
     #[test]
     fn lane_loop_matches_sequential_scalar_sums() {
         use crate::sph::eos::EquationOfState;
-        use crate::sph::strength::{StrengthModel, VonMises};
         use rand::rngs::StdRng;
         use rand::{RngExt, SeedableRng};
         let mut rng = StdRng::seed_from_u64(11);
@@ -999,15 +1003,7 @@ mod tests {
             })
             .collect();
         let (eos, materials) = rock();
-        let solid = SolidMaterial {
-            shear_modulus_pa: 22.7e9,
-            strength: StrengthModel::VonMises(VonMises {
-                yield_strength_pa: 1e12,
-            }),
-            damage: 0.0,
-            fracture: None,
-            weakening: None,
-        };
+        let solid = elastic_rock();
         let solids = [Some(solid.clone())];
         let k = Kernel::new(KernelKind::CubicSpline, 3);
         let cfg = RhsConfig {

@@ -411,10 +411,7 @@ mod tests {
         ls.apply_tables(&mut sim);
         assert_eq!(sim.materials[0].viscosity, soft);
         assert_eq!(sim.materials[1].viscosity, ViscosityParams::default());
-    }
-
-    #[test]
-    fn stage_viscosity_goes_only_to_the_named_materials() {
+        // With `viscosity_materials` a second solid gets the soft law but keeps its viscosity.
         let mut sim = rock_sim();
         let boulder = SphMaterial {
             name: "boulder".into(),
@@ -423,22 +420,9 @@ mod tests {
         sim.materials.push(boulder);
         sim.solids.push(None);
         sim.porosity.push(None);
-        let soft = ViscosityParams {
-            alpha: 0.01,
-            beta: 0.02,
-            balsara: false,
-        };
-        let ls = LateStage {
-            switch_time_s: 0.0,
-            sound_speed_ms: 30.0,
-            rho_limit: 1.0,
-            compaction: false,
-            viscosity: Some(soft),
-            viscosity_materials: Some(vec!["rock".into()]),
-        };
+        ls.viscosity_materials = Some(vec!["rock".into()]);
         ls.apply_tables(&mut sim);
         assert_eq!(sim.materials[0].viscosity, soft);
-        // The other solid gets the soft law but keeps its own viscosity.
         assert_eq!(sim.materials[1].viscosity, ViscosityParams::default());
         assert!(matches!(sim.materials[1].eos, Eos::Murnaghan(_)));
     }
