@@ -26,12 +26,16 @@ pub struct LooPanel<'a> {
     pub coverage95: f64,
 }
 
-/// Draws one panel per output side by side into a PNG at `path`.
+/// Draws one panel per output side by side into a PNG at `path`, atomically (a temporary
+/// file renamed onto `path`).
 pub fn loo_figure(path: &Path, panels: &[LooPanel]) -> Result<()> {
     if panels.is_empty() {
         return Err(anyhow!("no outputs to plot"));
     }
-    inference::plot::ensure_fonts()?;
+    super::draw_png(path, |tmp| draw(tmp, panels))
+}
+
+fn draw(path: &Path, panels: &[LooPanel]) -> Result<()> {
     let width = 480 * panels.len() as u32;
     let root = BitMapBackend::new(path, (width, 500)).into_drawing_area();
     root.fill(&WHITE).map_err(plot_err)?;

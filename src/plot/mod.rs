@@ -63,7 +63,7 @@ where
 
 /// The temporary file a figure is drawn to before the rename onto `path`; it keeps the `.png`
 /// extension, from which plotters picks the encoder.
-pub(crate) fn temp_png(path: &Path) -> PathBuf {
+fn temp_png(path: &Path) -> PathBuf {
     let stem = path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
@@ -73,7 +73,7 @@ pub(crate) fn temp_png(path: &Path) -> PathBuf {
 
 /// Finishes an atomic figure write: on success renames `tmp` onto `path`; on failure (of the
 /// drawing, `drawn`, or of the rename) removes `tmp`, so no half-written figure is left behind.
-pub(crate) fn commit_png(tmp: &Path, path: &Path, drawn: anyhow::Result<()>) -> anyhow::Result<()> {
+fn commit_png(tmp: &Path, path: &Path, drawn: anyhow::Result<()>) -> anyhow::Result<()> {
     let result = drawn.and_then(|()| {
         std::fs::rename(tmp, path)
             .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))

@@ -368,13 +368,11 @@ pub const FIGURE_SIZE: (u32, u32) = (900, 650);
 
 /// Draws the figure into a PNG at `path`, atomically (a temporary file renamed onto `path`).
 pub fn runs_figure(path: &Path, fig: &RunsFigure) -> Result<(), RunsPlotError> {
-    let tmp = super::temp_png(path);
-    let drawn = draw(&tmp, fig).map_err(anyhow::Error::from);
-    super::commit_png(&tmp, path, drawn).map_err(|e| RunsPlotError::Draw(format!("{e:#}")))
+    super::draw_png(path, |tmp| draw(tmp, fig).map_err(anyhow::Error::from))
+        .map_err(|e| RunsPlotError::Draw(format!("{e:#}")))
 }
 
 fn draw(path: &Path, fig: &RunsFigure) -> Result<(), RunsPlotError> {
-    inference::plot::ensure_fonts().map_err(|e| RunsPlotError::Draw(e.to_string()))?;
     let root = BitMapBackend::new(path, FIGURE_SIZE).into_drawing_area();
     root.fill(&WHITE).map_err(draw_err)?;
     let root = root

@@ -332,8 +332,6 @@ pub fn slice_figure(path: &Path, input: &SliceInput) -> Result<SliceStats> {
             bail!("a close-up needs the impact point, and this run has none");
         }
     }
-    inference::plot::ensure_fonts()?;
-    let tmp = super::temp_png(path);
     let mut stats = SliceStats {
         planes: planes(input).map(|p| p.name()),
         drawn: [0; 2],
@@ -341,8 +339,7 @@ pub fn slice_figure(path: &Path, input: &SliceInput) -> Result<SliceStats> {
         outside_view: [0; 2],
         removed: input.particles.removed.iter().filter(|r| **r).count(),
     };
-    let drawn = draw(&tmp, input, &mut stats);
-    super::commit_png(&tmp, path, drawn)?;
+    super::draw_png(path, |tmp| draw(tmp, input, &mut stats))?;
     Ok(stats)
 }
 
