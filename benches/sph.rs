@@ -47,6 +47,7 @@ fn lattice(side: usize) -> Simulation {
             kernel: Kernel::new(KernelKind::CubicSpline, 3),
             density_mode: DensityMode::Continuity,
             max_neighbours: 512,
+            interfaces: Default::default(),
         },
         time_step: TimeStepConfig::default(),
         h_factor: eta,

@@ -97,6 +97,7 @@ fn rod(sign: f64, seed: u64) -> Simulation {
             kernel: Kernel::new(KernelKind::CubicSpline, 1),
             density_mode: DensityMode::Continuity,
             max_neighbours: 64,
+            interfaces: Default::default(),
         },
         time_step: TimeStepConfig::default(),
         h_factor: eta,

@@ -78,6 +78,7 @@ fn column(solids: Vec<Option<SolidMaterial>>) -> Simulation {
             kernel: Kernel::new(KernelKind::CubicSpline, 1),
             density_mode: DensityMode::Continuity,
             max_neighbours: 64,
+            interfaces: Default::default(),
         },
         time_step: TimeStepConfig::default(),
         h_factor: eta,

@@ -111,6 +111,7 @@ fn longitudinal_wave_speed_within_two_percent() {
             kernel: Kernel::new(KernelKind::CubicSpline, 1),
             density_mode: DensityMode::Continuity,
             max_neighbours: 64,
+            interfaces: Default::default(),
         },
         time_step: TimeStepConfig::default(),
         h_factor: eta,

@@ -9,8 +9,8 @@ use rayon::prelude::*;
 
 use super::artificial_stress::{self, ArtificialStress};
 use super::interactions::{
-    balsara_factor, continuity, dot, energy, kernel_gradient, momentum, mu, stress_energy,
-    stress_momentum, traction, viscosity_pi, viscous_heating,
+    Interfaces, balsara_factor, continuity, dot, energy, interface_pressure, kernel_gradient,
+    momentum, mu, stress_energy, stress_momentum, traction, viscosity_pi, viscous_heating,
 };
 use super::kernel::Kernel;
 use super::lanes::{F64x4, Real, lane_max_or_zero, lane_sum};
@@ -60,6 +60,8 @@ pub struct RhsConfig {
     pub density_mode: DensityMode,
     /// Neighbour-count cap (overflow is an error).
     pub max_neighbours: usize,
+    /// Stress across material interfaces (welded by default).
+    pub interfaces: Interfaces,
 }
 
 /// Time derivatives and the per-particle quantities the time-step control needs.
@@ -328,6 +330,7 @@ pub fn evaluate_with_neighbours(
                 alpha: visc.alpha,
                 beta: visc.beta,
                 balsara: balsara.as_ref().map_or(1.0, |f| f[i]),
+                material: state.material[i],
             }
         })
         .collect();
@@ -347,6 +350,7 @@ pub fn evaluate_with_neighbours(
         r_art: r_art.as_deref(),
         artificial,
         s_over_rho2: &s_over_rho2,
+        slip: cfg.interfaces == Interfaces::Slip,
     };
 
     let mut stress_rate = Vec::new();
@@ -457,6 +461,8 @@ struct PairLoop<'a> {
     artificial: Option<ArtificialStressView>,
     /// S/ρ² per particle (empty in a run without strength).
     s_over_rho2: &'a [Sym3],
+    /// [`Interfaces::Slip`]: across materials, no tension and no deviatoric stress.
+    slip: bool,
 }
 
 impl PairLoop<'_> {
@@ -517,8 +523,25 @@ impl PairLoop<'_> {
                 mu_ij,
             ) * (half * (balsara_i + lanes!(balsara)));
             worst = worst.max(-mu_ij);
-            let f = momentum(m_j, p_i + lanes!(p_over_rho2), pi_ij, gw);
-            e += energy(m_j, p_i, pi_ij, vij, gw);
+            // 1 where j shares i's material, 0 across an interface (slip interfaces only).
+            let bonded = self.slip.then(|| {
+                F64x4::new(p.map(|pj| {
+                    if pj.material == pi_.material {
+                        1.0
+                    } else {
+                        0.0
+                    }
+                }))
+            });
+            let (p_i_pair, p_j_pair) = match bonded {
+                Some(w) => (
+                    interface_pressure(w, p_i),
+                    interface_pressure(w, lanes!(p_over_rho2)),
+                ),
+                None => (p_i, lanes!(p_over_rho2)),
+            };
+            let f = momentum(m_j, p_i_pair + p_j_pair, pi_ij, gw);
+            e += energy(m_j, p_i_pair, pi_ij, vij, gw);
             if HEAT {
                 q += viscous_heating(m_j, pi_ij, vij, gw);
             }
@@ -527,14 +550,24 @@ impl PairLoop<'_> {
                 let s = js.map(|j| &self.s_over_rho2[j as usize]);
                 let s_j: [F64x4; 6] =
                     std::array::from_fn(|c| F64x4::new([s[0][c], s[1][c], s[2][c], s[3][c]]));
-                let t_i = traction(&s_i, gw);
-                let fs = stress_momentum(m_j, t_i, traction(&s_j, gw));
+                let (mut t_i, mut t_j) = (traction(&s_i, gw), traction(&s_j, gw));
+                if let Some(w) = bonded {
+                    t_i = t_i.map(|c| c * w);
+                    t_j = t_j.map(|c| c * w);
+                }
+                let fs = stress_momentum(m_j, t_i, t_j);
                 for c in 0..3 {
                     a[c] += f[c] + fs[c];
                 }
                 e += stress_energy(m_j, t_i, vij);
-                let g = velocity_gradient_term(m_j, v_i, v_j, gw);
-                let m = correction_term(m_j, x_i, x_j, gw);
+                let mut g = velocity_gradient_term(m_j, v_i, v_j, gw);
+                let mut m = correction_term(m_j, x_i, x_j, gw);
+                if let Some(w) = bonded {
+                    // A slipping body's strain comes from its own particles, or the stress it
+                    // builds from its neighbour's motion could not act back on that neighbour.
+                    g = g.map(|row| row.map(|c| c * w));
+                    m = m.map(|c| c * w);
+                }
                 for r in 0..3 {
                     for c in 0..3 {
                         grad_raw[r][c] += g[r][c];
@@ -705,6 +738,8 @@ struct Packed {
     beta: f64,
     /// Balsara factor (1 when the switch is off).
     balsara: f64,
+    /// Material index (read only with [`Interfaces::Slip`]).
+    material: u16,
 }
 
 /// Balsara factor per particle from SPH estimates of ∇·v and ∇×v (1 for materials without
@@ -795,6 +830,7 @@ mod tests {
             kernel: k,
             density_mode: DensityMode::Continuity,
             max_neighbours: 8,
+            interfaces: Default::default(),
         };
         let (h, r, m) = (0.8, 1.0, 2.0);
         let x = [[0.0; 3], [r, 0.0, 0.0]];
@@ -856,6 +892,89 @@ mod tests {
         }
     }
 
+    /// Basalt-stiff solid that does not yield at the test's stresses.
+    fn elastic_rock() -> SolidMaterial {
+        use crate::sph::strength::{StrengthModel, VonMises};
+        SolidMaterial {
+            shear_modulus_pa: 22.7e9,
+            strength: StrengthModel::VonMises(VonMises {
+                yield_strength_pa: 1e12,
+            }),
+            damage: 0.0,
+            fracture: None,
+            weakening: None,
+        }
+    }
+
+    /// Slip interfaces: across two materials a pair in tension exerts nothing (no tension, no
+    /// deviatoric stress) and one in compression only its pressure; within one material, and
+    /// with bonded interfaces, the rates are those of the standard form, bit for bit.
+    #[test]
+    fn slip_interfaces_carry_only_compression_across_materials() {
+        let (_, [rock]) = rock();
+        let other = SphMaterial {
+            name: "other".into(),
+            ..rock.clone()
+        };
+        let materials = [rock, other];
+        let solid = elastic_rock();
+        let solids = [Some(solid.clone()), Some(solid)];
+        let s = [[[1e6, 2e5, 0.0], [2e5, -5e5, 0.0], [0.0, 0.0, -5e5]]; 2];
+        let x = [[0.0; 3], [0.5, 0.2, 0.0]];
+        let bonded = RhsConfig {
+            kernel: Kernel::new(KernelKind::CubicSpline, 3),
+            density_mode: DensityMode::Continuity,
+            max_neighbours: 8,
+            interfaces: Interfaces::Bonded,
+        };
+        let slip = RhsConfig {
+            interfaces: Interfaces::Slip,
+            ..bonded
+        };
+        // ρ0 = 2700: 2600 is in tension, 2800 in compression.
+        for rho in [2600.0, 2800.0] {
+            for material in [[0u16, 0], [0, 1]] {
+                let state = StateView {
+                    position_m: &x,
+                    velocity_ms: &[[0.0; 3]; 2],
+                    mass_kg: &[2.0, 2.0],
+                    density_kgm3: &[rho, rho],
+                    internal_energy_jkg: &[1.0, 1.0],
+                    smoothing_length_m: &[0.8, 0.8],
+                    material: &material,
+                };
+                let rates = |cfg: &RhsConfig| {
+                    let view = StressView {
+                        deviatoric_stress_pa: &s,
+                        solids: &solids,
+                        damage: &[],
+                    };
+                    evaluate_with_stress(&state, Some(view), &materials, cfg).unwrap()
+                };
+                let (b, sl) = (rates(&bonded), rates(&slip));
+                assert_ne!(b.acceleration_ms2[0], [0.0; 3]);
+                if material[0] == material[1] {
+                    assert_eq!(sl, b);
+                    continue;
+                }
+                let a = sl.acceleration_ms2;
+                assert_eq!([a[0][0] + a[1][0], a[0][1] + a[1][1]], [0.0, 0.0]);
+                let hydro = evaluate(&state, &materials, &bonded).unwrap();
+                if rho < 2700.0 {
+                    // The tension alone would pull particle 0 towards particle 1.
+                    assert!(hydro.acceleration_ms2[0][0] > 0.0);
+                    assert_eq!(a[0], [0.0; 3]);
+                } else {
+                    // The pressure alone pushes along the pair's axis, away from particle 1.
+                    for (got, want) in a[0].iter().zip(hydro.acceleration_ms2[0]) {
+                        assert!((got - want).abs() <= 1e-12 * want.abs().max(1e-300));
+                    }
+                    assert!(a[0][0] < 0.0 && a[0][2] == 0.0, "{:?}", a[0]);
+                }
+            }
+        }
+    }
+
     /// The four-lane pair loop against a plain sequential sum of the scalar pair terms on a
     /// random cloud, whose neighbour counts are mostly not multiples of four (so the padded last
     /// group is exercised), with deviatoric stress: the lanes only reorder the sums, so every
@@ -863,7 +982,6 @@ mod tests {
     #[test]
     fn lane_loop_matches_sequential_scalar_sums() {
         use crate::sph::eos::EquationOfState;
-        use crate::sph::strength::{StrengthModel, VonMises};
         use rand::rngs::StdRng;
         use rand::{RngExt, SeedableRng};
         let mut rng = StdRng::seed_from_u64(11);
@@ -885,21 +1003,14 @@ mod tests {
             })
             .collect();
         let (eos, materials) = rock();
-        let solid = SolidMaterial {
-            shear_modulus_pa: 22.7e9,
-            strength: StrengthModel::VonMises(VonMises {
-                yield_strength_pa: 1e12,
-            }),
-            damage: 0.0,
-            fracture: None,
-            weakening: None,
-        };
+        let solid = elastic_rock();
         let solids = [Some(solid.clone())];
         let k = Kernel::new(KernelKind::CubicSpline, 3);
         let cfg = RhsConfig {
             kernel: k,
             density_mode: DensityMode::Continuity,
             max_neighbours: 400,
+            interfaces: Default::default(),
         };
         let material = vec![0u16; n];
         let state = StateView {

@@ -1243,6 +1243,7 @@ mod tests {
                 kernel: Kernel::new(KernelKind::WendlandC2, 3),
                 density_mode: DensityMode::Continuity,
                 max_neighbours: 512,
+                interfaces: Default::default(),
             },
             time_step: TimeStepConfig::default(),
             h_factor: eta,

@@ -10,6 +10,30 @@
 
 use super::lanes::Real;
 
+/// How stress acts between particles of different materials (`[sph] interfaces`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Interfaces {
+    /// Every pair feels both particles' full stress σ = −P·I + S: the materials are welded,
+    /// so a strong material holds a weak neighbour in tension and shear within a kernel of
+    /// their interface (the default, and the standard SPH form).
+    #[default]
+    Bonded,
+    /// Between particles of different materials only compression acts: the pair's pressures
+    /// enter clipped at zero and their deviatoric stresses not at all. A frictionless contact
+    /// without tension, the weakest interface: a bound that tests how much a run owes to the
+    /// bonding (docs/validation.md §8, session 22), not a contact model.
+    Slip,
+}
+
+/// The pair's P/ρ² of one particle under [`Interfaces::Slip`]: `bonded` is 1 in lanes whose
+/// particles share a material (P/ρ² unchanged) and 0 across an interface (tension dropped).
+#[inline]
+pub fn interface_pressure<T: Real>(bonded: T, p_over_rho2: T) -> T {
+    let open = T::splat(1.0) - bonded;
+    bonded * p_over_rho2 + open * p_over_rho2.max(T::splat(0.0))
+}
+
 /// Monaghan (1992) viscosity coefficients of one material.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
@@ -170,6 +194,14 @@ pub fn balsara_factor(div_v: f64, curl_v_norm: f64, c: f64, h: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn slip_interfaces_drop_tension_only_across_materials() {
+        assert_eq!(interface_pressure(1.0, -3.0), -3.0);
+        assert_eq!(interface_pressure(1.0, 2.0), 2.0);
+        assert_eq!(interface_pressure(0.0, -3.0), 0.0);
+        assert_eq!(interface_pressure(0.0, 2.0), 2.0);
+    }
 
     #[test]
     fn viscosity_acts_only_on_approach_and_has_known_value() {

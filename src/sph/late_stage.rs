@@ -299,6 +299,7 @@ mod tests {
                 kernel: Kernel::new(KernelKind::CubicSpline, 3),
                 density_mode: DensityMode::Continuity,
                 max_neighbours: 64,
+                interfaces: Default::default(),
             },
             time_step: TimeStepConfig::default(),
             h_factor: 1.3,

@@ -221,6 +221,7 @@ pub fn element_test_config(
             kernel: Kernel::new(KernelKind::CubicSpline, dimension),
             density_mode: DensityMode::Continuity,
             max_neighbours,
+            interfaces: Default::default(),
         },
         time_step: ejecta::sph::integrator::TimeStepConfig::default(),
         h_factor,

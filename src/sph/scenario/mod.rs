@@ -24,7 +24,7 @@ use super::integrator::{
     DEFAULT_NEIGHBOUR_SKIN, Simulation, SolverConfig, SolverError, TimeStepConfig,
     h_factor_for_neighbours,
 };
-use super::interactions::ViscosityParams;
+use super::interactions::{Interfaces, ViscosityParams};
 use super::kernel::{Kernel, KernelKind};
 use super::late_stage::LateStage;
 use super::material::{Material, SolidParams};
@@ -161,6 +161,9 @@ pub struct SphSection {
     /// Artificial stress against the tensile instability (`{ enabled = true, epsilon = 0.3,
     /// exponent = 4 }`; off by default).
     pub artificial_stress: ArtificialStress,
+    /// Stress across material interfaces: `"bonded"` (default) or `"slip"` (no tension and
+    /// no deviatoric stress between different materials; a test bound).
+    pub interfaces: Interfaces,
 }
 
 impl Default for SphSection {
@@ -174,6 +177,7 @@ impl Default for SphSection {
             h_max_factor: 10.0,
             neighbour_skin: DEFAULT_NEIGHBOUR_SKIN,
             artificial_stress: ArtificialStress::default(),
+            interfaces: Interfaces::Bonded,
         }
     }
 }
@@ -751,6 +755,7 @@ impl Scenario {
                 kernel: Kernel::new(self.sph.kernel, dim),
                 density_mode: self.sph.density,
                 max_neighbours: self.sph.max_neighbours,
+                interfaces: self.sph.interfaces,
             },
             time_step: self.time_step,
             h_factor,
@@ -993,6 +998,23 @@ internal_energy_jkg = 0.0
             e.contains("sph.artificial_stress") && e.contains("epsilon"),
             "{e}"
         );
+        // `[sph] interfaces` reaches the pair loop's settings; an unknown kind names the key.
+        assert_eq!(
+            build(text).unwrap().solver.rhs.interfaces,
+            Interfaces::Bonded
+        );
+        let slip = text.replace(
+            "[materials.rock]",
+            "[sph]\ninterfaces = \"slip\"\n\n[materials.rock]",
+        );
+        assert_eq!(
+            build(&slip).unwrap().solver.rhs.interfaces,
+            Interfaces::Slip
+        );
+        let e = Scenario::from_toml(&slip.replace("\"slip\"", "\"glued\""), path)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("interfaces") && e.contains("glued"), "{e}");
         // A built-in with porosity is accepted and carries its P-α model.
         let porous = text.replace(
             "library = \"aluminium-projectile\"",
