@@ -9,8 +9,9 @@ use rayon::prelude::*;
 
 use super::artificial_stress::{self, ArtificialStress};
 use super::interactions::{
-    Interfaces, balsara_factor, continuity, dot, energy, interface_pressure, kernel_gradient,
-    momentum, mu, stress_energy, stress_momentum, traction, viscosity_pi, viscous_heating,
+    Interfaces, balsara_factor, continuity, dot, energy, interface_share, interface_term,
+    kernel_gradient, momentum, mu, stress_energy, stress_momentum, traction, viscosity_pi,
+    viscous_heating,
 };
 use super::kernel::Kernel;
 use super::lanes::{F64x4, Real, lane_max_or_zero, lane_sum};
@@ -523,37 +524,48 @@ impl PairLoop<'_> {
                 mu_ij,
             ) * (half * (balsara_i + lanes!(balsara)));
             worst = worst.max(-mu_ij);
-            // 1 where j shares i's material, 0 across an interface (slip interfaces only).
-            let bonded = self.slip.then(|| {
-                F64x4::new(p.map(|pj| {
+            // Slip interfaces: per lane 1 where j shares i's material (0 across an interface),
+            // and the two particles' impedance shares.
+            let slip = self.slip.then(|| {
+                let same = F64x4::new(p.map(|pj| {
                     if pj.material == pi_.material {
                         1.0
                     } else {
                         0.0
                     }
-                }))
+                }));
+                let (z_i, z_j) = (rho_i * c_i, lanes!(rho) * lanes!(c));
+                (same, interface_share(z_i, z_j), interface_share(z_j, z_i))
             });
-            let (p_i_pair, p_j_pair) = match bonded {
-                Some(w) => (
-                    interface_pressure(w, p_i),
-                    interface_pressure(w, lanes!(p_over_rho2)),
-                ),
-                None => (p_i, lanes!(p_over_rho2)),
+            let p_j = lanes!(p_over_rho2);
+            // Across an interface each particle's pressure, work and density change follow the
+            // contact velocity v* (see `interface_share`): a stiff boulder's density does not
+            // follow the soft matrix sliding past it, and the matrix sees the boulder as a wall.
+            let (p_i_pair, p_j_pair, v_cont) = match slip {
+                Some((same, share_i, share_j)) => {
+                    let (rho_j, across) = (lanes!(rho), sp(1.0) - same);
+                    (
+                        same * p_i + across * interface_term(share_i, p_i, rho_i, rho_j),
+                        same * p_j + across * interface_term(share_j, p_j, rho_j, rho_i),
+                        vij.map(|c| c * (same + across * share_i)),
+                    )
+                }
+                None => (p_i, p_j, vij),
             };
             let f = momentum(m_j, p_i_pair + p_j_pair, pi_ij, gw);
             e += energy(m_j, p_i_pair, pi_ij, vij, gw);
             if HEAT {
                 q += viscous_heating(m_j, pi_ij, vij, gw);
             }
-            d += continuity(lanes!(m_over_rho), vij, gw);
+            d += continuity(lanes!(m_over_rho), v_cont, gw);
             if STRESS {
                 let s = js.map(|j| &self.s_over_rho2[j as usize]);
                 let s_j: [F64x4; 6] =
                     std::array::from_fn(|c| F64x4::new([s[0][c], s[1][c], s[2][c], s[3][c]]));
                 let (mut t_i, mut t_j) = (traction(&s_i, gw), traction(&s_j, gw));
-                if let Some(w) = bonded {
-                    t_i = t_i.map(|c| c * w);
-                    t_j = t_j.map(|c| c * w);
+                if let Some((same, ..)) = slip {
+                    t_i = t_i.map(|c| c * same);
+                    t_j = t_j.map(|c| c * same);
                 }
                 let fs = stress_momentum(m_j, t_i, t_j);
                 for c in 0..3 {
@@ -562,7 +574,7 @@ impl PairLoop<'_> {
                 e += stress_energy(m_j, t_i, vij);
                 let mut g = velocity_gradient_term(m_j, v_i, v_j, gw);
                 let mut m = correction_term(m_j, x_i, x_j, gw);
-                if let Some(w) = bonded {
+                if let Some((w, ..)) = slip {
                     // A slipping body's strain comes from its own particles, or the stress it
                     // builds from its neighbour's motion could not act back on that neighbour.
                     g = g.map(|row| row.map(|c| c * w));
@@ -906,11 +918,11 @@ mod tests {
         }
     }
 
-    /// Slip interfaces: across two materials a pair in tension exerts nothing (no tension, no
-    /// deviatoric stress) and one in compression only its pressure; within one material, and
+    /// Slip interfaces: across two materials of equal impedance a pair exerts its pressures
+    /// alone (no deviatoric stress), in tension and in compression; within one material, and
     /// with bonded interfaces, the rates are those of the standard form, bit for bit.
     #[test]
-    fn slip_interfaces_carry_only_compression_across_materials() {
+    fn slip_interfaces_carry_only_pressure_across_materials() {
         let (_, [rock]) = rock();
         let other = SphMaterial {
             name: "other".into(),
@@ -952,26 +964,99 @@ mod tests {
                     evaluate_with_stress(&state, Some(view), &materials, cfg).unwrap()
                 };
                 let (b, sl) = (rates(&bonded), rates(&slip));
-                assert_ne!(b.acceleration_ms2[0], [0.0; 3]);
                 if material[0] == material[1] {
                     assert_eq!(sl, b);
                     continue;
                 }
+                let hydro = evaluate(&state, &materials, &bonded).unwrap();
+                assert_ne!(b.acceleration_ms2, hydro.acceleration_ms2);
                 let a = sl.acceleration_ms2;
                 assert_eq!([a[0][0] + a[1][0], a[0][1] + a[1][1]], [0.0, 0.0]);
-                let hydro = evaluate(&state, &materials, &bonded).unwrap();
-                if rho < 2700.0 {
-                    // The tension alone would pull particle 0 towards particle 1.
-                    assert!(hydro.acceleration_ms2[0][0] > 0.0);
-                    assert_eq!(a[0], [0.0; 3]);
-                } else {
-                    // The pressure alone pushes along the pair's axis, away from particle 1.
-                    for (got, want) in a[0].iter().zip(hydro.acceleration_ms2[0]) {
-                        assert!((got - want).abs() <= 1e-12 * want.abs().max(1e-300));
-                    }
-                    assert!(a[0][0] < 0.0 && a[0][2] == 0.0, "{:?}", a[0]);
+                // Along the pair's axis: apart in compression, together in tension.
+                assert_eq!(a[0][0] < 0.0, rho > 2700.0, "{:?}", a[0]);
+                for (got, want) in a[0].iter().zip(hydro.acceleration_ms2[0]) {
+                    assert!((got - want).abs() <= 1e-12 * want.abs(), "{:?}", a[0]);
                 }
             }
+        }
+    }
+
+    /// Slip interfaces between a stiff and a soft material: each particle's dρ/dt is the bonded
+    /// one times its impedance share 2 Z_j/(Z_i + Z_j) (Z = ρc); the pair conserves momentum
+    /// and total energy, and each particle's compression work is (P/ρ²)·dρ/dt. Within one
+    /// material the rates are the bonded ones, bit for bit.
+    #[test]
+    fn slip_interfaces_weight_pressure_work_and_density_by_impedance() {
+        use crate::sph::eos::{Eos, EquationOfState, Murnaghan};
+        let (_, [rock]) = rock();
+        // A hundred times softer and lighter-packed: Z about ten times lower.
+        let soft = SphMaterial {
+            name: "soft".into(),
+            eos: Eos::Murnaghan(Murnaghan {
+                rho0_kgm3: 1600.0,
+                k0_pa: 26.7e7,
+                n: 5.5,
+                rho_limit: 0.0,
+            }),
+            ..rock.clone()
+        };
+        let materials = [rock, soft];
+        let bonded = RhsConfig {
+            kernel: Kernel::new(KernelKind::CubicSpline, 3),
+            density_mode: DensityMode::Continuity,
+            max_neighbours: 8,
+            interfaces: Interfaces::Bonded,
+        };
+        let slip = RhsConfig {
+            interfaces: Interfaces::Slip,
+            ..bonded
+        };
+        let x = [[0.0; 3], [0.5, 0.2, 0.0]];
+        // Separating, so the artificial viscosity is off and only pressures act.
+        let v = [[-0.3, 0.0, 0.1], [0.2, 0.1, 0.0]];
+        let m = [2.0, 1.5];
+        for (material, rho) in [([0u16, 0], [2750.0, 2750.0]), ([0, 1], [2750.0, 1650.0])] {
+            let state = StateView {
+                position_m: &x,
+                velocity_ms: &v,
+                mass_kg: &m,
+                density_kgm3: &rho,
+                internal_energy_jkg: &[1.0, 1.0],
+                smoothing_length_m: &[0.8, 0.8],
+                material: &material,
+            };
+            let b = evaluate(&state, &materials, &bonded).unwrap();
+            let sl = evaluate(&state, &materials, &slip).unwrap();
+            assert!(b.density_rate[0] < 0.0, "{:?}", b.density_rate);
+            if material[0] == material[1] {
+                assert_eq!(sl, b);
+                continue;
+            }
+            let z: [f64; 2] = std::array::from_fn(|i| {
+                let eos = &materials[material[i] as usize].eos;
+                rho[i] * eos.pressure_sound_speed(rho[i], 1.0).1
+            });
+            assert!(z[0] / z[1] > 10.0, "{z:?}");
+            let a = &sl.acceleration_ms2;
+            let mut power = 0.0;
+            for i in 0..2 {
+                let share = 2.0 * z[1 - i] / (z[0] + z[1]);
+                let want = b.density_rate[i] * share;
+                assert!(
+                    (sl.density_rate[i] - want).abs() <= 1e-12 * want.abs(),
+                    "{i}"
+                );
+                let work = sl.pressure_pa[i] / (rho[i] * rho[i]) * sl.density_rate[i];
+                assert!(
+                    (sl.energy_rate[i] - work).abs() <= 1e-12 * work.abs(),
+                    "{i}"
+                );
+                let net = m[0] * a[0][i] + m[1] * a[1][i];
+                assert!(net.abs() <= 1e-12 * (m[0] * a[0][i]).abs(), "{i}: {net}");
+                power += m[i] * (dot(v[i], a[i]) + sl.energy_rate[i]);
+            }
+            let scale = m[0] * sl.energy_rate[0].abs();
+            assert!(power.abs() <= 1e-12 * scale, "{power} vs {scale}");
         }
     }
 

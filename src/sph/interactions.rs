@@ -19,19 +19,30 @@ pub enum Interfaces {
     /// their interface (the default, and the standard SPH form).
     #[default]
     Bonded,
-    /// Between particles of different materials only compression acts: the pair's pressures
-    /// enter clipped at zero and their deviatoric stresses not at all. A frictionless contact
-    /// without tension, the weakest interface: a bound that tests how much a run owes to the
-    /// bonding (docs/validation.md §8, session 22), not a contact model.
+    /// Between particles of different materials only pressure acts, each particle's weighted
+    /// by its impedance share ([`interface_share`]), and no deviatoric stress: a frictionless
+    /// contact in the spirit of FSISPH (Pearl et al. 2022), the weakest interface, meant as a
+    /// bound on what a run owes to the bonding (docs/validation.md §8), not a contact model.
     Slip,
 }
 
-/// The pair's P/ρ² of one particle under [`Interfaces::Slip`]: `bonded` is 1 in lanes whose
-/// particles share a material (P/ρ² unchanged) and 0 across an interface (tension dropped).
+/// A particle's impedance share across a slip interface, 2 Z_other/(Z_self + Z_other) with
+/// Z = ρc: 2(v_self − v*) = share · v_self,other for the acoustic contact velocity
+/// v* = (Z_self v_self + Z_other v_other)/(Z_self + Z_other) (the interface velocity of Pearl
+/// et al. 2022's FSISPH). Near 0 for a stiff particle against a soft one (it barely feels the
+/// soft one's motion), near 2 for the soft one (it sees a wall); 1 for equal impedances.
 #[inline]
-pub fn interface_pressure<T: Real>(bonded: T, p_over_rho2: T) -> T {
-    let open = T::splat(1.0) - bonded;
-    bonded * p_over_rho2 + open * p_over_rho2.max(T::splat(0.0))
+pub fn interface_share<T: Real>(z_self: T, z_other: T) -> T {
+    T::splat(2.0) * z_other / (z_self + z_other).max(T::splat(f64::MIN_POSITIVE))
+}
+
+/// A particle's pressure term s P/(ρ_self ρ_other) in a pair across a slip interface, in place
+/// of P/ρ²: the weight ρ_self/ρ_other and the share s make its work in the energy equation
+/// exactly (P/ρ²)·dρ of the continuity term (ρ_self m_other/ρ_other) s v·∇W, and the pair's
+/// force, the sum of both particles' terms, does exactly the work the two energies receive.
+#[inline]
+pub fn interface_term<T: Real>(share: T, p_over_rho2: T, rho_self: T, rho_other: T) -> T {
+    share * p_over_rho2 * rho_self / rho_other
 }
 
 /// Monaghan (1992) viscosity coefficients of one material.
@@ -196,11 +207,15 @@ mod tests {
     use super::*;
 
     #[test]
-    fn slip_interfaces_drop_tension_only_across_materials() {
-        assert_eq!(interface_pressure(1.0, -3.0), -3.0);
-        assert_eq!(interface_pressure(1.0, 2.0), 2.0);
-        assert_eq!(interface_pressure(0.0, -3.0), 0.0);
-        assert_eq!(interface_pressure(0.0, 2.0), 2.0);
+    fn slip_interface_shares_sum_to_two_and_favour_the_soft_side() {
+        // Z = 1 against Z = 3: the stiff side gets 2·1/4, the soft one 2·3/4.
+        assert_eq!(interface_share(3.0, 1.0), 0.5);
+        assert_eq!(interface_share(1.0, 3.0), 1.5);
+        assert_eq!(interface_share(2.0, 2.0), 1.0);
+        assert_eq!(interface_share(0.0, 0.0), 0.0);
+        // Equal densities and share 1: the bonded P/ρ².
+        assert_eq!(interface_term(1.0, 4.0, 2.0, 2.0), 4.0);
+        assert_eq!(interface_term(0.5, 4.0, 3.0, 1.5), 4.0);
     }
 
     #[test]

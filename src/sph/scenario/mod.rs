@@ -161,8 +161,8 @@ pub struct SphSection {
     /// Artificial stress against the tensile instability (`{ enabled = true, epsilon = 0.3,
     /// exponent = 4 }`; off by default).
     pub artificial_stress: ArtificialStress,
-    /// Stress across material interfaces: `"bonded"` (default) or `"slip"` (no tension and
-    /// no deviatoric stress between different materials; a test bound).
+    /// Stress across material interfaces: `"bonded"` (default) or `"slip"` (between different
+    /// materials impedance-weighted pressure only, no deviatoric stress; a test bound).
     pub interfaces: Interfaces,
 }
 
