@@ -136,6 +136,12 @@ impl LateStage {
     }
 
     /// Reference density and bulk modulus of a solid EOS (`None` for a gas).
+    /// Whether a stage replaces this EOS (and so the material's viscosity): every solid law
+    /// does, an ideal gas does not.
+    pub fn changes(eos: &Eos) -> bool {
+        Self::solid_eos(eos).is_some()
+    }
+
     fn solid_eos(eos: &Eos) -> Option<(f64, f64)> {
         match eos {
             Eos::Tillotson(t) => Some((t.rho0_kgm3, t.a_pa)),

@@ -245,6 +245,16 @@ pub struct MaterialSpec {
     pub solid: Option<SolidParams>,
 }
 
+impl MaterialSpec {
+    /// The EOS the material runs with: its own table, else its library material's (`None`
+    /// when neither resolves, an error reported elsewhere).
+    fn eos(&self) -> Option<Eos> {
+        self.eos
+            .clone()
+            .or_else(|| Some(Material::builtin(self.library.as_ref()?).ok()?.eos))
+    }
+}
+
 /// One `[[initial]]` block.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "kebab-case")]
@@ -595,10 +605,15 @@ impl Scenario {
             l.validate()
                 .map_err(|e| bad(&format!("late_stage[{k}]"), e.to_string()))?;
             for name in l.viscosity_materials.iter().flatten() {
-                if !self.materials.contains_key(name) {
+                let key = format!("late_stage[{k}].viscosity_materials");
+                let Some(spec) = self.materials.get(name) else {
+                    return Err(bad(&key, undefined(name)));
+                };
+                // A stage leaves an ideal gas as it is, its viscosity included.
+                if spec.eos().is_some_and(|eos| !LateStage::changes(&eos)) {
                     return Err(bad(
-                        &format!("late_stage[{k}].viscosity_materials"),
-                        undefined(name),
+                        &key,
+                        format!("`{name}` has an EOS no late stage changes (an ideal gas)"),
                     ));
                 }
             }
@@ -881,10 +896,20 @@ right = { density_kgm3 = 0.125, internal_energy_jkg = 2.0 }
                 stage("{ alpha = 0.01 }")
             )
         };
-        let s = Scenario::from_toml(&named("[\"gas\"]"), Path::new("s.toml")).unwrap();
+        let e = error_of(&named("[\"gas\"]"));
+        assert!(
+            e.contains("late_stage[0].viscosity_materials")
+                && e.contains("`gas` has an EOS no late stage changes"),
+            "{e}"
+        );
+        let with_rock = format!(
+            "{}\n[materials.rock]\nlibrary = \"basalt\"\n",
+            named("[\"rock\"]")
+        );
+        let s = Scenario::from_toml(&with_rock, Path::new("s.toml")).unwrap();
         assert_eq!(
             s.late_stage[0].viscosity_materials,
-            Some(vec!["gas".to_string()])
+            Some(vec!["rock".to_string()])
         );
         let e = error_of(&named("[\"matrix\"]"));
         assert!(
