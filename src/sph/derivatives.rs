@@ -516,14 +516,6 @@ impl PairLoop<'_> {
             let h_bar = half * (h_i + lanes!(h));
             let gw = kernel_gradient(k.dw_dr(r, h_bar), xij, r);
             let mu_ij = mu(h_bar, dot(vij, xij), r2);
-            let pi_ij = viscosity_pi(
-                half * (alpha_i + lanes!(alpha)),
-                half * (beta_i + lanes!(beta)),
-                half * (c_i + lanes!(c)),
-                half * (rho_i + lanes!(rho)),
-                mu_ij,
-            ) * (half * (balsara_i + lanes!(balsara)));
-            worst = worst.max(-mu_ij);
             // Slip interfaces: per lane 1 where j shares i's material (0 across an interface),
             // and the two particles' impedance shares.
             let slip = self.slip.then(|| {
@@ -537,6 +529,25 @@ impl PairLoop<'_> {
                 let (z_i, z_j) = (rho_i * c_i, lanes!(rho) * lanes!(c));
                 (same, interface_share(z_i, z_j), interface_share(z_j, z_i))
             });
+            let (alpha_j, beta_j) = (lanes!(alpha), lanes!(beta));
+            let (mut alpha_ij, mut beta_ij) =
+                (half * (alpha_i + alpha_j), half * (beta_i + beta_j));
+            if let Some((same, ..)) = slip {
+                // Across a slip interface the softer side's dissipation: a boulder's α = 1 would
+                // otherwise drag the matrix sliding past it (FSISPH reduces its viscosity across
+                // slide surfaces for the same reason).
+                let across = sp(1.0) - same;
+                alpha_ij = same * alpha_ij + across * alpha_i.lt_select(alpha_j, alpha_i, alpha_j);
+                beta_ij = same * beta_ij + across * beta_i.lt_select(beta_j, beta_i, beta_j);
+            }
+            let pi_ij = viscosity_pi(
+                alpha_ij,
+                beta_ij,
+                half * (c_i + lanes!(c)),
+                half * (rho_i + lanes!(rho)),
+                mu_ij,
+            ) * (half * (balsara_i + lanes!(balsara)));
+            worst = worst.max(-mu_ij);
             let p_j = lanes!(p_over_rho2);
             // Across an interface each particle's pressure, work and density change follow the
             // contact velocity v* (see `interface_share`): a stiff boulder's density does not
@@ -977,6 +988,65 @@ mod tests {
                 for (got, want) in a[0].iter().zip(hydro.acceleration_ms2[0]) {
                     assert!((got - want).abs() <= 1e-12 * want.abs(), "{:?}", a[0]);
                 }
+            }
+        }
+    }
+
+    /// Slip interfaces: an approaching pair of two materials with different viscosity
+    /// coefficients feels the smaller α and β (what bonded interfaces give when both materials
+    /// have them), and with bonded interfaces the mean.
+    #[test]
+    fn slip_interfaces_take_the_smaller_viscosity() {
+        use crate::sph::interactions::ViscosityParams;
+        let (_, [rock]) = rock();
+        let low = ViscosityParams {
+            alpha: 0.01,
+            beta: 0.02,
+            balsara: false,
+        };
+        let other = SphMaterial {
+            name: "other".into(),
+            viscosity: low,
+            ..rock.clone()
+        };
+        let both_low = [
+            SphMaterial {
+                viscosity: low,
+                ..rock.clone()
+            },
+            other.clone(),
+        ];
+        let mixed = [rock, other];
+        let bonded = RhsConfig {
+            kernel: Kernel::new(KernelKind::CubicSpline, 3),
+            density_mode: DensityMode::Continuity,
+            max_neighbours: 8,
+            interfaces: Interfaces::Bonded,
+        };
+        let slip = RhsConfig {
+            interfaces: Interfaces::Slip,
+            ..bonded
+        };
+        let state = StateView {
+            position_m: &[[0.0; 3], [0.5, 0.2, 0.0]],
+            velocity_ms: &[[40.0, 0.0, 0.0], [-40.0, 10.0, 0.0]],
+            mass_kg: &[2.0, 2.0],
+            density_kgm3: &[2700.0, 2700.0],
+            internal_energy_jkg: &[1.0, 1.0],
+            smoothing_length_m: &[0.8, 0.8],
+            material: &[0, 1],
+        };
+        let got = evaluate(&state, &mixed, &slip).unwrap();
+        let want = evaluate(&state, &both_low, &bonded).unwrap();
+        let mean = evaluate(&state, &mixed, &bonded).unwrap();
+        // The mean α ≈ 0.5 heats the pair far more than the smaller 0.01.
+        assert!(mean.energy_rate[0] > 10.0 * got.energy_rate[0] && got.energy_rate[0] > 0.0);
+        for i in 0..2 {
+            let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs();
+            assert!(close(got.energy_rate[i], want.energy_rate[i]), "{i}");
+            for c in 0..3 {
+                let (a, b) = (got.acceleration_ms2[i][c], want.acceleration_ms2[i][c]);
+                assert!((a - b).abs() <= 1e-12 * want.acceleration_ms2[i][0].abs(), "{i} {c}");
             }
         }
     }
