@@ -929,6 +929,21 @@ mod tests {
         }
     }
 
+    /// Settings of a 3D two-particle test with bonded and with slip interfaces.
+    fn interface_configs() -> (RhsConfig, RhsConfig) {
+        let bonded = RhsConfig {
+            kernel: Kernel::new(KernelKind::CubicSpline, 3),
+            density_mode: DensityMode::Continuity,
+            max_neighbours: 8,
+            interfaces: Interfaces::Bonded,
+        };
+        let slip = RhsConfig {
+            interfaces: Interfaces::Slip,
+            ..bonded
+        };
+        (bonded, slip)
+    }
+
     /// Slip interfaces: across two materials of equal impedance a pair exerts its pressures
     /// alone (no deviatoric stress), in tension and in compression; within one material, and
     /// with bonded interfaces, the rates are those of the standard form, bit for bit.
@@ -944,16 +959,7 @@ mod tests {
         let solids = [Some(solid.clone()), Some(solid)];
         let s = [[[1e6, 2e5, 0.0], [2e5, -5e5, 0.0], [0.0, 0.0, -5e5]]; 2];
         let x = [[0.0; 3], [0.5, 0.2, 0.0]];
-        let bonded = RhsConfig {
-            kernel: Kernel::new(KernelKind::CubicSpline, 3),
-            density_mode: DensityMode::Continuity,
-            max_neighbours: 8,
-            interfaces: Interfaces::Bonded,
-        };
-        let slip = RhsConfig {
-            interfaces: Interfaces::Slip,
-            ..bonded
-        };
+        let (bonded, slip) = interface_configs();
         // ρ0 = 2700: 2600 is in tension, 2800 in compression.
         for rho in [2600.0, 2800.0] {
             for material in [[0u16, 0], [0, 1]] {
@@ -1017,16 +1023,7 @@ mod tests {
             other.clone(),
         ];
         let mixed = [rock, other];
-        let bonded = RhsConfig {
-            kernel: Kernel::new(KernelKind::CubicSpline, 3),
-            density_mode: DensityMode::Continuity,
-            max_neighbours: 8,
-            interfaces: Interfaces::Bonded,
-        };
-        let slip = RhsConfig {
-            interfaces: Interfaces::Slip,
-            ..bonded
-        };
+        let (bonded, slip) = interface_configs();
         let state = StateView {
             position_m: &[[0.0; 3], [0.5, 0.2, 0.0]],
             velocity_ms: &[[40.0, 0.0, 0.0], [-40.0, 10.0, 0.0]],
@@ -1046,7 +1043,10 @@ mod tests {
             assert!(close(got.energy_rate[i], want.energy_rate[i]), "{i}");
             for c in 0..3 {
                 let (a, b) = (got.acceleration_ms2[i][c], want.acceleration_ms2[i][c]);
-                assert!((a - b).abs() <= 1e-12 * want.acceleration_ms2[i][0].abs(), "{i} {c}");
+                assert!(
+                    (a - b).abs() <= 1e-12 * want.acceleration_ms2[i][0].abs(),
+                    "{i} {c}"
+                );
             }
         }
     }
@@ -1071,16 +1071,7 @@ mod tests {
             ..rock.clone()
         };
         let materials = [rock, soft];
-        let bonded = RhsConfig {
-            kernel: Kernel::new(KernelKind::CubicSpline, 3),
-            density_mode: DensityMode::Continuity,
-            max_neighbours: 8,
-            interfaces: Interfaces::Bonded,
-        };
-        let slip = RhsConfig {
-            interfaces: Interfaces::Slip,
-            ..bonded
-        };
+        let (bonded, slip) = interface_configs();
         let x = [[0.0; 3], [0.5, 0.2, 0.0]];
         // Separating, so the artificial viscosity is off and only pressures act.
         let v = [[-0.3, 0.0, 0.1], [0.2, 0.1, 0.0]];
