@@ -462,7 +462,7 @@ struct PairLoop<'a> {
     artificial: Option<ArtificialStressView>,
     /// S/ρ² per particle (empty in a run without strength).
     s_over_rho2: &'a [Sym3],
-    /// [`Interfaces::Slip`]: across materials, no tension and no deviatoric stress.
+    /// [`Interfaces::Slip`]: across materials impedance-weighted pressure, no deviatoric stress.
     slip: bool,
 }
 

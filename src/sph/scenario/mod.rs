@@ -248,7 +248,7 @@ pub struct MaterialSpec {
 impl MaterialSpec {
     /// The EOS the material runs with: its own table, else its library material's (`None`
     /// when neither resolves, an error reported elsewhere).
-    fn eos(&self) -> Option<Eos> {
+    fn resolved_eos(&self) -> Option<Eos> {
         self.eos
             .clone()
             .or_else(|| Some(Material::builtin(self.library.as_ref()?).ok()?.eos))
@@ -610,7 +610,10 @@ impl Scenario {
                     return Err(bad(&key, undefined(name)));
                 };
                 // A stage leaves an ideal gas as it is, its viscosity included.
-                if spec.eos().is_some_and(|eos| !LateStage::changes(&eos)) {
+                if spec
+                    .resolved_eos()
+                    .is_some_and(|eos| !LateStage::changes(&eos))
+                {
                     return Err(bad(
                         &key,
                         format!("`{name}` has an EOS no late stage changes (an ideal gas)"),
