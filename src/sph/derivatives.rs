@@ -516,8 +516,8 @@ impl PairLoop<'_> {
             let h_bar = half * (h_i + lanes!(h));
             let gw = kernel_gradient(k.dw_dr(r, h_bar), xij, r);
             let mu_ij = mu(h_bar, dot(vij, xij), r2);
-            // Slip interfaces: per lane 1 where j shares i's material (0 across an interface),
-            // and the two particles' impedance shares.
+            // Slip interfaces: per lane 1 where j shares i's material and 0 across an interface,
+            // its complement, and the two particles' impedance shares.
             let slip = self.slip.then(|| {
                 let same = F64x4::new(p.map(|pj| {
                     if pj.material == pi_.material {
@@ -527,16 +527,16 @@ impl PairLoop<'_> {
                     }
                 }));
                 let (z_i, z_j) = (rho_i * c_i, lanes!(rho) * lanes!(c));
-                (same, interface_share(z_i, z_j), interface_share(z_j, z_i))
+                let shares = (interface_share(z_i, z_j), interface_share(z_j, z_i));
+                (same, sp(1.0) - same, shares)
             });
             let (alpha_j, beta_j) = (lanes!(alpha), lanes!(beta));
             let (mut alpha_ij, mut beta_ij) =
                 (half * (alpha_i + alpha_j), half * (beta_i + beta_j));
-            if let Some((same, ..)) = slip {
+            if let Some((same, across, _)) = slip {
                 // Across a slip interface the softer side's dissipation: a boulder's α = 1 would
                 // otherwise drag the matrix sliding past it (FSISPH reduces its viscosity across
                 // slide surfaces for the same reason).
-                let across = sp(1.0) - same;
                 alpha_ij = same * alpha_ij + across * alpha_i.lt_select(alpha_j, alpha_i, alpha_j);
                 beta_ij = same * beta_ij + across * beta_i.lt_select(beta_j, beta_i, beta_j);
             }
@@ -553,8 +553,8 @@ impl PairLoop<'_> {
             // contact velocity v* (see `interface_share`): a stiff boulder's density does not
             // follow the soft matrix sliding past it, and the matrix sees the boulder as a wall.
             let (p_i_pair, p_j_pair, v_cont) = match slip {
-                Some((same, share_i, share_j)) => {
-                    let (rho_j, across) = (lanes!(rho), sp(1.0) - same);
+                Some((same, across, (share_i, share_j))) => {
+                    let rho_j = lanes!(rho);
                     (
                         same * p_i + across * interface_term(share_i, p_i, rho_i, rho_j),
                         same * p_j + across * interface_term(share_j, p_j, rho_j, rho_i),
@@ -585,11 +585,11 @@ impl PairLoop<'_> {
                 e += stress_energy(m_j, t_i, vij);
                 let mut g = velocity_gradient_term(m_j, v_i, v_j, gw);
                 let mut m = correction_term(m_j, x_i, x_j, gw);
-                if let Some((w, ..)) = slip {
+                if let Some((same, ..)) = slip {
                     // A slipping body's strain comes from its own particles, or the stress it
                     // builds from its neighbour's motion could not act back on that neighbour.
-                    g = g.map(|row| row.map(|c| c * w));
-                    m = m.map(|c| c * w);
+                    g = g.map(|row| row.map(|c| c * same));
+                    m = m.map(|c| c * same);
                 }
                 for r in 0..3 {
                     for c in 0..3 {

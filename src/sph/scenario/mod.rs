@@ -673,17 +673,12 @@ impl Scenario {
                 .or_else(|| library.as_ref().and_then(|m| m.solid()));
             solid_params.push(solid.cloned());
             porosity.push(solid.and_then(|s| s.porosity));
-            let eos = match (&spec.eos, library) {
-                (Some(e), _) => e.clone(),
-                (None, Some(lib)) => lib.eos,
-                (None, None) => {
-                    return Err(ScenarioError::Invalid {
-                        path: path.to_path_buf(),
-                        key: format!("materials.{name}"),
-                        message: "needs `library = \"…\"` or an `eos` table".into(),
-                    });
-                }
-            };
+            // The library resolved above, so `None` means neither an EOS nor a library.
+            let eos = spec.resolved_eos().ok_or_else(|| ScenarioError::Invalid {
+                path: path.to_path_buf(),
+                key: format!("materials.{name}"),
+                message: "needs `library = \"…\"` or an `eos` table".into(),
+            })?;
             materials.push(SphMaterial {
                 name: name.clone(),
                 eos,
